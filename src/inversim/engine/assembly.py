@@ -1,0 +1,183 @@
+"""Kinematic assembly: a consistent initial state from rough coordinates.
+
+Positions: weighted minimum-norm Newton corrections
+``q <- q - W^-1 J^T (J W^-1 J^T)^+ Phi`` (with a backtracking line search) from the given
+coordinates until every active constraint holds to ``tolerance``.  To first order this is the
+nearest configuration in the metric ``W`` (1 for lengths, ``length_scale^2`` for angles, so
+a turn of one radian counts like moving ``length_scale`` metres); coordinates listed as
+``fixed`` get a weight a million times larger and practically do not move.  Velocities: the
+nearest velocities in the same metric with ``J qd + Phi_t = 0``.  The report says how far
+every coordinate moved.  Redundant but consistent constraints are accepted (and listed);
+constraints that cannot all hold are an :class:`AssemblyError` naming them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .outputs import dense_rows
+from .types import make_work
+
+
+class AssemblyError(ValueError):
+    """The constraints cannot be satisfied from the given coordinates."""
+
+
+@dataclass
+class AssemblyReport:
+    """What assembly did: coordinates moved, iterations, residuals, redundant constraints."""
+
+    coordinate_names: list[str]
+    given: np.ndarray
+    assembled: np.ndarray
+    given_velocity: np.ndarray
+    assembled_velocity: np.ndarray
+    iterations: int
+    residual: float
+    velocity_residual: float
+    redundant: list[str]
+
+    @property
+    def moved(self) -> np.ndarray:
+        return self.assembled - self.given
+
+    def to_frame(self):
+        import pandas as pd
+
+        return pd.DataFrame({
+            "coordinate": self.coordinate_names, "given": self.given,
+            "assembled": self.assembled, "moved": self.moved,
+            "given_velocity": self.given_velocity, "assembled_velocity": self.assembled_velocity,
+        })
+
+    def __str__(self) -> str:
+        lines = [f"assembly: {self.iterations} iterations, residual {self.residual:.2e}"]
+        for name, g, a in zip(self.coordinate_names, self.given, self.assembled, strict=True):
+            unit = "rad" if name.endswith(".theta") else "m"
+            lines.append(f"  {name:<28} {g: .6f} -> {a: .6f} {unit}  (moved {a - g:+.3e})")
+        if self.redundant:
+            lines.append("  redundant constraints: " + ", ".join(self.redundant))
+        return "\n".join(lines)
+
+
+def _rows(compiled, data, work, t, q, qd):
+    model = compiled.model
+    rows = model.max_rows
+    nq = model.mass.shape[0]
+    J = np.zeros((rows, nq))
+    phi = np.zeros(rows)
+    phit = np.zeros(rows)
+    row_con = np.zeros(rows, dtype=np.int64)
+    m = dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con)
+    return J[:m], phi[:m], phit[:m], row_con[:m]
+
+
+def dependent_constraints(compiled, J: np.ndarray, row_con: np.ndarray,
+                          tol: float = 1e-9) -> list[str]:
+    """Names of the constraints whose rows take part in a linear dependence of ``J``."""
+    if J.shape[0] == 0:
+        return []
+    scale = np.linalg.norm(J, axis=1, keepdims=True)
+    Jn = J / np.where(scale > 0, scale, 1.0)
+    u, s, _ = np.linalg.svd(Jn, full_matrices=True)
+    null = u[:, s.size:] if s.size < Jn.shape[0] else np.zeros((Jn.shape[0], 0))
+    small = u[:, : s.size][:, s <= tol * max(s.max(initial=0.0), 1.0)]
+    basis = np.hstack([null, small])
+    if basis.shape[1] == 0:
+        return []
+    weight = np.abs(basis).max(axis=1)
+    involved = sorted({int(row_con[i]) for i in np.nonzero(weight > 1e-6)[0]})
+    return [compiled.constraint_names[c] for c in involved]
+
+
+def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
+             length_scale: float | None = None, tolerance: float = 1e-12,
+             max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray, AssemblyReport]:
+    """Move ``q``/``qd`` (default: the bodies' initial values) onto the active constraints.
+
+    Parameters
+    ----------
+    compiled : CompiledSystem
+    data : Data, optional
+        Mode flags (default: the initial ones).
+    fixed : sequence of str
+        Coordinates (``"body.x"``, ``"body.y"``, ``"body.theta"``) to keep (nearly) in place.
+    length_scale : float, optional
+        m; default: the largest marker distance from a centre of mass (at least 1 cm).
+
+    Returns
+    -------
+    q, qd, report
+    """
+    model = compiled.model
+    data = data if data is not None else compiled.new_data()
+    work = make_work(model)
+    q0 = np.array(compiled.q0 if q is None else q, dtype=float)
+    qd0 = np.array(compiled.qd0 if qd is None else qd, dtype=float)
+    nq = q0.size
+    if length_scale is None:
+        spans = [np.hypot(*p) for b in compiled.system.bodies for p in b.markers.values()]
+        length_scale = max(max(spans, default=0.1), 0.01)
+    winv = np.ones(nq)
+    winv[2::3] = 1.0 / length_scale**2
+    names = compiled.coordinate_names
+    for f in fixed:
+        if f not in names:
+            raise AssemblyError(f"fixed coordinate {f!r} does not exist; valid: {', '.join(names)}")
+        winv[names.index(f)] *= 1e-6
+    qk = q0.copy()
+    J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qd0)
+    res = np.abs(phi).max(initial=0.0)
+    it = 0
+    while res > tolerance and it < max_iterations:
+        A = (J * winv) @ J.T
+        step = winv * (J.T @ np.linalg.lstsq(A, phi, rcond=1e-13)[0])
+        alpha = 1.0
+        while True:
+            trial = qk - alpha * step
+            Jt, pt, ptt, rct = _rows(compiled, data, work, t, trial, qd0)
+            rt = np.abs(pt).max(initial=0.0)
+            if rt < res or alpha < 1e-4:
+                break
+            alpha *= 0.5
+        qk, J, phi, phit, row_con, res = trial, Jt, pt, ptt, rct, rt
+        it += 1
+    if res > max(tolerance, 1e-10):
+        worst = np.argsort(-np.abs(phi))[:5]
+        detail = ", ".join(
+            f"{compiled.row_labels[_full_row(compiled, data, i)]} = {phi[i]:.3e}"
+            for i in worst if abs(phi[i]) > tolerance)
+        dep = dependent_constraints(compiled, J, row_con)
+        extra = f"; dependent constraints: {', '.join(dep)}" if dep else ""
+        raise AssemblyError(
+            f"assembly failed after {it} iterations: constraints cannot all be satisfied "
+            f"(largest residuals: {detail}){extra}. Check the initial coordinates and the "
+            "constraint geometry; an over-constrained model has more independent conditions "
+            "than the bodies can meet."
+        )
+    A = (J * winv) @ J.T
+    v = J @ qd0 + phit
+    qdk = qd0 - winv * (J.T @ np.linalg.lstsq(A, v, rcond=1e-13)[0])
+    J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qdk)
+    vres = np.abs(J @ qdk + phit).max(initial=0.0)
+    redundant = dependent_constraints(compiled, J, row_con)
+    report = AssemblyReport(list(names), q0, qk.copy(), qd0, qdk.copy(), it, float(res),
+                            float(vres), redundant)
+    return qk, qdk, report
+
+
+def _full_row(compiled, data, compact: int) -> int:
+    """Full row number of compact row ``compact`` under the mode flags ``data.active``."""
+    model = compiled.model
+    r = 0
+    r_full = 0
+    for c in range(model.con_kind.shape[0]):
+        n = int(model.con_rows[c])
+        if data.active[c]:
+            if compact < r + n:
+                return r_full + compact - r
+            r += n
+        r_full += n
+    return r_full

@@ -1,0 +1,41 @@
+"""Distance: ``|P_B - P_A| = length`` (one row; declared unilateral, ``|P_B - P_A| >= length``
+or with ``sigma = -1`` a rope ``<= length``).
+
+``Phi = sigma * (|P_B - P_A| - length)``.  The multiplier is the tension-free push along the
+line from A to B (positive pushes the points apart).
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, length, sigma)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..kinematics import point, set_row
+
+NAME = "distance"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    bb, ba = ci[0], ci[1]
+    sigma = cf[5]
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, cf[2], cf[3])
+    dx, dy = pbx - pax, pby - pay
+    dvx, dvy = vbx - vax, vby - vay
+    dist = math.hypot(dx, dy)
+    if dist < 1e-300:
+        dist = 1e-300  # coincident points: the direction is undefined; validation warns
+    ux, uy = dx / dist, dy / dist
+    phi[r] = sigma * (dist - cf[4])
+    phit[r] = 0.0
+    set_row(jac, rows_body, r, 0, bb, sigma * ux, sigma * uy, sigma * (-ux * rby + uy * rbx))
+    set_row(jac, rows_body, r, 1, ba, -sigma * ux, -sigma * uy, -sigma * (-ux * ray + uy * rax))
+    along = ux * dvx + uy * dvy
+    quad = (dvx * dvx + dvy * dvy - along * along) / dist
+    quad += ux * (-rbx * wb * wb + rax * wa * wa) + uy * (-rby * wb * wb + ray * wa * wa)
+    gamma[r] = -sigma * quad

@@ -1,0 +1,30 @@
+"""Driven angle: ``theta_B - theta_A = theta(t)`` from a profile (one rheonomic row).
+
+The multiplier is the driving torque on body B (body A receives the opposite); the driver's
+power is ``-lambda Phi_t = lambda dtheta/dt``.
+
+Integer parameters ``(body_b, body_a, profile_offset, profile_size)``; no floats.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import set_row
+from ..profiles import profile_eval
+
+NAME = "driven_angle"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    bb, ba = ci[0], ci[1]
+    angle, rate, accel = profile_eval(blob[ci[2]:ci[2] + ci[3]], t)
+    tb = q[3 * bb + 2] if bb >= 0 else 0.0
+    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    phi[r] = tb - ta - angle
+    phit[r] = -rate
+    set_row(jac, rows_body, r, 0, bb, 0.0, 0.0, 1.0)
+    set_row(jac, rows_body, r, 1, ba, 0.0, 0.0, -1.0)
+    gamma[r] = accel

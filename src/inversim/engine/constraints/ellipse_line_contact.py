@@ -1,0 +1,62 @@
+"""Ellipse on line: normal gap between an ellipse fixed in body B and a line fixed in body A.
+
+``Phi = n_A . (c_B - p_A) - h(psi) - offset`` where ``c_B`` is the ellipse centre, ``p_A`` a
+point of the line, ``n_A`` its unit normal (pointing towards the ellipse side) and
+``h(psi) = sqrt(a^2 cos^2 psi + b^2 sin^2 psi)`` the ellipse's half-extent along ``n_A``, with
+``psi`` the angle between ``n_A`` and the ellipse's first axis (semi-axis ``a``).  ``Phi`` is
+the clearance between the line and the ellipse's nearest point; declared unilateral it is a
+frictionless contact whose multiplier is the normal force ``f_n`` (the paper's Eq. 11).
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_c, v_c, axis_angle, a, b, u_p, v_p, n_x,
+n_y, offset)``: centre and axis angle in B's frame, the semi-axes, the line point and unit
+normal in A's frame, and a constant offset (the paper's ``s_h``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..kinematics import point, rotate, set_row
+
+NAME = "ellipse_line_contact"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def half_extent(psi, a, b):
+    """``h, dh/dpsi, d2h/dpsi2`` of an ellipse's support along a direction at angle ``psi``."""
+    cp, sp = math.cos(psi), math.sin(psi)
+    h = math.sqrt(a * a * cp * cp + b * b * sp * sp)
+    d1 = (b * b - a * a) * sp * cp / h
+    d2 = ((b * b - a * a) * (cp * cp - sp * sp) - d1 * d1) / h
+    return h, d1, d2
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    bb, ba = ci[0], ci[1]
+    cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[0], cf[1])
+    pax, pay, vpx, vpy, rpx, rpy, wa = point(q, qd, ba, cf[5], cf[6])
+    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    tb = q[3 * bb + 2] if bb >= 0 else 0.0
+    nx, ny = rotate(ta, cf[7], cf[8])
+    dx, dy = cbx - pax, cby - pay
+    dvx, dvy = vcx - vpx, vcy - vpy
+    psi = math.atan2(ny, nx) - (tb + cf[2])
+    h, h1, h2 = half_extent(psi, cf[3], cf[4])
+    phi[r] = nx * dx + ny * dy - h - cf[9]
+    phit[r] = 0.0
+    set_row(jac, rows_body, r, 0, bb, nx, ny, -nx * rcy + ny * rcx + h1)
+    set_row(jac, rows_body, r, 1, ba, -nx, -ny,
+            (-ny * dx + nx * dy) - (-nx * rpy + ny * rpx) - h1)
+    psid = wa - wb
+    quad = (
+        -wa * wa * (nx * dx + ny * dy)
+        + 2.0 * wa * (-ny * dvx + nx * dvy)
+        + nx * (-rcx * wb * wb + rpx * wa * wa)
+        + ny * (-rcy * wb * wb + rpy * wa * wa)
+        - h2 * psid * psid
+    )
+    gamma[r] = -quad

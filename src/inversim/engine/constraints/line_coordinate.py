@@ -1,0 +1,54 @@
+"""Line coordinate: the component of ``P_B - P_A`` along a direction fixed in body A (one row).
+
+``Phi = sigma * (d_A . (P_B - P_A) - offset)`` with ``d_A = R(theta_A) (dx, dy)`` a unit vector
+of body A.  With ``d_A`` the normal of a guide line this keeps ``P_B`` on the line (half of a
+prismatic joint); declared unilateral (``Phi >= 0``) with ``d_A`` along the line it is a stop
+that lets ``P_B`` move forwards but not backwards (the paper's Region 1 "prevented to move
+backward").  ``sigma = +-1`` chooses the admissible side.
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, dx, dy, offset, sigma)``.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import point, rotate, set_row
+
+NAME = "line_coordinate"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body, jac, phi, gamma):
+    """Shared by every kind that measures a point of B along a direction of A."""
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, ub, vb)
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ua, va)
+    if ba >= 0:
+        nx, ny = rotate(q[3 * ba + 2], dx, dy)
+    else:
+        nx, ny = dx, dy
+    ddx, ddy = pbx - pax, pby - pay
+    dvx, dvy = vbx - vax, vby - vay
+    phi[r] = sigma * (nx * ddx + ny * ddy - offset)
+    # d(n)/d(theta_A) = perp(n) = (-ny, nx)
+    set_row(jac, rows_body, r, 0, bb, sigma * nx, sigma * ny, sigma * (-nx * rby + ny * rbx))
+    set_row(
+        jac, rows_body, r, 1, ba, -sigma * nx, -sigma * ny,
+        sigma * ((-ny * ddx + nx * ddy) - (-nx * ray + ny * rax)),
+    )
+    # quadratic velocity terms of d2Phi/dt2, moved to the right-hand side
+    quad = (
+        -wa * wa * (nx * ddx + ny * ddy)
+        + 2.0 * wa * (-ny * dvx + nx * dvy)
+        + nx * (-rbx * wb * wb + rax * wa * wa)
+        + ny * (-rby * wb * wb + ray * wa * wa)
+    )
+    gamma[r] = -sigma * quad
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    line_row(ci[0], ci[1], cf[0], cf[1], cf[2], cf[3], cf[4], cf[5], cf[6], cf[7],
+             q, qd, r, rows_body, jac, phi, gamma)
+    phit[r] = 0.0

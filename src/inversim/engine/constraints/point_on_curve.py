@@ -1,0 +1,65 @@
+"""Point on curve: a point of body B stays on a curve fixed in body A (or ground), one row.
+
+The row is the signed distance from the point to the curve, measured along the curve's left
+normal at the nearest curve point ``s*``: ``Phi = sigma * n(s*) . (p - C(s*))`` with ``p`` the
+point in A's frame.  Because ``s*`` is the nearest point, ``dPhi/ds* = 0`` and the Jacobian is
+exact without an extra coordinate; the curvature enters the acceleration term through the
+Hessian of the distance, ``-kappa t t^T / (1 - kappa Phi)``.  ``s*`` is found by Newton from the
+previous value (kept in the constraint state), so one or two iterations suffice.
+
+Declared unilateral, ``sigma = +1`` keeps the point on the left of the curve (``Phi >= 0``).
+
+Integer parameters ``(body_b, body_a, curve_offset, curve_size)``; floats ``(u_b, v_b, sigma)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..curves import curve_closest, curve_eval
+from ..kinematics import point, set_row
+
+NAME = "point_on_curve"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    bb, ba = ci[0], ci[1]
+    curve = blob[ci[2]:ci[2] + ci[3]]
+    sigma = cf[2]
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
+    if ba >= 0:
+        k = 3 * ba
+        xa, ya, ta = q[k], q[k + 1], q[k + 2]
+        vxa, vya, wa = qd[k], qd[k + 1], qd[k + 2]
+    else:
+        xa = ya = ta = vxa = vya = wa = 0.0
+    ca, sa = math.cos(ta), math.sin(ta)
+    wx, wy = pbx - xa, pby - ya
+    wvx, wvy = vbx - vxa, vby - vya
+    # the point, its velocity and the curve in A's frame
+    px, py = ca * wx + sa * wy, -sa * wx + ca * wy
+    lvx, lvy = ca * wvx + sa * wvy, -sa * wvx + ca * wvy
+    pdx, pdy = lvx + wa * py, lvy - wa * px
+    s = curve_closest(curve, px, py, state[c])
+    state[c] = s
+    cx, cy, tx, ty, kappa = curve_eval(curve, s)
+    nx, ny = -ty, tx
+    g = nx * (px - cx) + ny * (py - cy)
+    phi[r] = sigma * g
+    phit[r] = 0.0
+    nwx, nwy = ca * nx - sa * ny, sa * nx + ca * ny
+    set_row(jac, rows_body, r, 0, bb, sigma * nwx, sigma * nwy,
+            sigma * (-nwx * rby + nwy * rbx))
+    set_row(jac, rows_body, r, 1, ba, -sigma * nwx, -sigma * nwy,
+            -sigma * (-nwx * wy + nwy * wx))
+    # quadratic part of p'' in A's frame: R^T(-r_B w_B^2) - 2 w_A perp(R^T w') - w_A^2 p
+    qbx, qby = -rbx * wb * wb, -rby * wb * wb
+    qx = ca * qbx + sa * qby + 2.0 * wa * lvy - wa * wa * px
+    qy = -sa * qbx + ca * qby - 2.0 * wa * lvx - wa * wa * py
+    along = tx * pdx + ty * pdy
+    quad = nx * qx + ny * qy - kappa * along * along / (1.0 - kappa * g)
+    gamma[r] = -sigma * quad

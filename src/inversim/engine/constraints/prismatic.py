@@ -1,0 +1,29 @@
+"""Prismatic joint: a point of body B slides along a line of body A, no relative rotation.
+
+Row 0: ``n_A . (P_B - P_A) = 0`` with ``n_A`` the unit normal of the guide line (the line's
+direction turned +90 deg); row 1: ``theta_B - theta_A - angle = 0``.  The multipliers are the
+normal force on B (along ``n_A``) and the reaction torque on B.
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, axis_x, axis_y, angle)``
+with ``axis`` the unit direction of the line in body A's frame.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .line_coordinate import line_row
+from .relative_angle import angle_row
+
+NAME = "prismatic"
+ROWS = 2
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    # normal of the axis in A's frame
+    line_row(ci[0], ci[1], cf[0], cf[1], cf[2], cf[3], -cf[5], cf[4], 0.0, 1.0,
+             q, qd, r, rows_body, jac, phi, gamma)
+    angle_row(ci[0], ci[1], cf[6], 1.0, q, r + 1, rows_body, jac, phi, gamma)
+    phit[r] = 0.0
+    phit[r + 1] = 0.0

@@ -1,0 +1,34 @@
+"""Relative angle: ``Phi = sigma * (theta_B - theta_A - angle)`` (one row).
+
+Bilateral, it locks the relative rotation (half of a prismatic joint or a weld, the paper's
+Eq. 13 orientation constraint).  Declared unilateral (``Phi >= 0``) it is a one-sided joint
+limit: ``sigma = +1`` for a lower limit ``theta_B - theta_A >= angle``, ``sigma = -1`` for an
+upper limit.  Its multiplier is then the limit's reaction torque on body B.
+
+Integer parameters ``(body_b, body_a)``; floats ``(angle, sigma)``.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import set_row
+
+NAME = "relative_angle"
+ROWS = 1
+
+
+@njit(cache=True, inline="always")
+def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
+    tb = q[3 * bb + 2] if bb >= 0 else 0.0
+    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    phi[r] = sigma * (tb - ta - angle)
+    set_row(jac, rows_body, r, 0, bb, 0.0, 0.0, sigma)
+    set_row(jac, rows_body, r, 1, ba, 0.0, 0.0, -sigma)
+    gamma[r] = 0.0
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    angle_row(ci[0], ci[1], cf[0], cf[1], q, r, rows_body, jac, phi, gamma)
+    phit[r] = 0.0

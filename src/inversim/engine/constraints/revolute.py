@@ -1,0 +1,35 @@
+"""Revolute joint: a point of body B coincides with a point of body A (two rows).
+
+Rows ``Phi = P_B - P_A`` (ground x and y).  The multipliers are the joint reaction acting on
+body B, in ground axes; body A receives the opposite force.
+
+Integer parameters ``(body_b, body_a)``; float parameters ``(u_b, v_b, u_a, v_a)``: the two
+points in their body frames (for ground, ground coordinates).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import point, set_row
+
+NAME = "revolute"
+ROWS = 2
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    bb, ba = ci[0], ci[1]
+    pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
+    pax, pay, _, _, rax, ray, wa = point(q, qd, ba, cf[2], cf[3])
+    phi[r] = pbx - pax
+    phi[r + 1] = pby - pay
+    phit[r] = 0.0
+    phit[r + 1] = 0.0
+    set_row(jac, rows_body, r, 0, bb, 1.0, 0.0, -rby)
+    set_row(jac, rows_body, r, 1, ba, -1.0, 0.0, ray)
+    set_row(jac, rows_body, r + 1, 0, bb, 0.0, 1.0, rbx)
+    set_row(jac, rows_body, r + 1, 1, ba, 0.0, -1.0, -rax)
+    # Phi_q qdd = gamma; the centripetal terms move to the right-hand side.
+    gamma[r] = rbx * wb * wb - rax * wa * wa
+    gamma[r + 1] = rby * wb * wb - ray * wa * wa

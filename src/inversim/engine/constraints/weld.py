@@ -1,0 +1,22 @@
+"""Weld: body B is rigidly fixed to body A (three rows: a revolute plus a relative angle).
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, angle)``.  The
+multipliers are the reaction force on B in ground axes and the reaction torque on B.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from . import revolute
+from .relative_angle import angle_row
+
+NAME = "weld"
+ROWS = 3
+
+
+@njit(cache=True, inline="always")
+def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    revolute.evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma)
+    angle_row(ci[0], ci[1], cf[4], 1.0, q, r + 2, rows_body, jac, phi, gamma)
+    phit[r + 2] = 0.0

@@ -1,0 +1,227 @@
+"""Assembly and solution of the constrained equations of motion (numba).
+
+``M qdd = Q + Phi_q^T lambda``, ``Phi_q qdd = gamma``.  With absolute coordinates ``M`` is
+diagonal, so the multipliers come from the Schur complement
+``S lambda = gamma - Phi_q M^-1 Q`` with ``S = Phi_q M^-1 Phi_q^T`` (rows x rows, symmetric
+positive semi-definite) and ``qdd = M^-1 (Q + Phi_q^T lambda)``.  ``S`` is built from the
+compact two-body rows without forming ``Phi_q``.  It is factored by Cholesky; a pivot that
+vanishes relative to its diagonal means the active rows are dependent (a redundant constraint
+or a singular pose such as a leg stretched straight), and the solve then falls back to the
+eigen-decomposition, giving the minimum-norm multipliers, and reports the rank loss.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .constraints import dispatch as constraint_dispatch
+from .forces import dispatch as force_dispatch
+
+RANK_TOLERANCE = 1e-10
+
+
+@njit(cache=True)
+def assemble_rows(model, data, work, t, q, qd):
+    """Evaluate every active constraint into the compact rows of ``work``; return the count."""
+    r = 0
+    for c in range(model.con_kind.shape[0]):
+        if data.active[c] == 0:
+            continue
+        n = model.con_rows[c]
+        constraint_dispatch(
+            model.con_kind[c], model.con_int[c], model.con_float[c], model.blob, q, qd, t,
+            data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
+        )
+        for k in range(n):
+            work.row_con[r + k] = c
+        r += n
+    return r
+
+
+@njit(cache=True)
+def evaluate_constraint(model, data, work, c, t, q, qd, r):
+    """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
+    constraint_dispatch(
+        model.con_kind[c], model.con_int[c], model.con_float[c], model.blob, q, qd, t,
+        data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
+    )
+
+
+@njit(cache=True)
+def applied_forces(model, t, q, qd, Q, energy):
+    """Gravity plus every force element into ``Q``; energies into ``energy``."""
+    nb = model.n_bodies
+    pot = 0.0
+    grav = 0.0
+    diss = 0.0
+    inp = 0.0
+    for b in range(nb):
+        m = model.mass[3 * b]
+        Q[3 * b] = m * model.gravity[0]
+        Q[3 * b + 1] = m * model.gravity[1]
+        Q[3 * b + 2] = 0.0
+        grav -= m * (model.gravity[0] * q[3 * b] + model.gravity[1] * q[3 * b + 1])
+    for f in range(model.frc_kind.shape[0]):
+        p, d, i = force_dispatch(
+            model.frc_kind[f], model.frc_int[f], model.frc_float[f], model.blob, q, qd, t, Q
+        )
+        pot += p
+        diss += d
+        inp += i
+    energy[0] = pot
+    energy[1] = diss
+    energy[2] = inp
+    energy[3] = grav
+
+
+@njit(cache=True)
+def jac_times(work, m, x, out):
+    """``out = Phi_q x`` over the first ``m`` compact rows."""
+    for i in range(m):
+        s = 0.0
+        for slot in range(2):
+            b = work.rows_body[i, slot]
+            if b >= 0:
+                o = 3 * slot
+                s += (work.jac[i, o] * x[3 * b] + work.jac[i, o + 1] * x[3 * b + 1]
+                      + work.jac[i, o + 2] * x[3 * b + 2])
+        out[i] = s
+
+
+@njit(cache=True)
+def add_jac_transpose(work, m, lam, scale, out):
+    """``out += scale * M^-1 Phi_q^T lam`` if ``scale`` is the inverse mass, else plain."""
+    for i in range(m):
+        li = lam[i]
+        if li == 0.0:
+            continue
+        for slot in range(2):
+            b = work.rows_body[i, slot]
+            if b >= 0:
+                o = 3 * slot
+                out[3 * b] += scale[3 * b] * work.jac[i, o] * li
+                out[3 * b + 1] += scale[3 * b + 1] * work.jac[i, o + 1] * li
+                out[3 * b + 2] += scale[3 * b + 2] * work.jac[i, o + 2] * li
+
+
+@njit(cache=True)
+def build_schur(model, work, m):
+    """``S = Phi_q M^-1 Phi_q^T`` into ``work.S[:m, :m]``."""
+    S = work.S
+    inv = model.inv_mass
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for si in range(2):
+                b = work.rows_body[i, si]
+                if b < 0:
+                    continue
+                for sj in range(2):
+                    if work.rows_body[j, sj] == b:
+                        oi = 3 * si
+                        oj = 3 * sj
+                        s += (work.jac[i, oi] * inv[3 * b] * work.jac[j, oj]
+                              + work.jac[i, oi + 1] * inv[3 * b + 1] * work.jac[j, oj + 1]
+                              + work.jac[i, oi + 2] * inv[3 * b + 2] * work.jac[j, oj + 2])
+            S[i, j] = s
+            S[j, i] = s
+
+
+@njit(cache=True)
+def factor(work, m):
+    """Cholesky of ``S`` into ``L``; returns the number of vanishing pivots (rank loss)."""
+    S = work.S
+    L = work.L
+    deficient = 0
+    for j in range(m):
+        d = S[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if d <= RANK_TOLERANCE * max(S[j, j], 1e-300):
+            deficient += 1
+            L[j, j] = 0.0
+            for i in range(j + 1, m):
+                L[i, j] = 0.0
+            continue
+        d = np.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+    return deficient
+
+
+@njit(cache=True)
+def solve_factored(work, m, b, x):
+    """Solve ``S x = b`` with the Cholesky factor (full rank)."""
+    L = work.L
+    for i in range(m):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(m - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, m):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True)
+def solve_min_norm(work, m, b, x):
+    """Minimum-norm least-squares solution of ``S x = b`` (``S`` symmetric, rank deficient)."""
+    S = np.ascontiguousarray(work.S[:m, :m])
+    w, v = np.linalg.eigh(S)
+    cutoff = RANK_TOLERANCE * max(np.max(np.abs(w)), 1e-300) * 10.0
+    for i in range(m):
+        x[i] = 0.0
+    for k in range(m):
+        if abs(w[k]) <= cutoff:
+            continue
+        proj = 0.0
+        for i in range(m):
+            proj += v[i, k] * b[i]
+        proj /= w[k]
+        for i in range(m):
+            x[i] += v[i, k] * proj
+
+
+@njit(cache=True)
+def solve_schur(work, m, b, x):
+    """Factor ``S`` and solve ``S x = b``; returns the rank deficiency."""
+    if m == 0:
+        return 0
+    deficient = factor(work, m)
+    if deficient == 0:
+        solve_factored(work, m, b, x)
+    else:
+        solve_min_norm(work, m, b, x)
+    return deficient
+
+
+@njit(cache=True)
+def accelerations(model, data, work, t, q, qd, qdd):
+    """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m."""
+    nq = q.shape[0]
+    Q = work.Q
+    applied_forces(model, t, q, qd, Q, work.energy)
+    m = assemble_rows(model, data, work, t, q, qd)
+    inv = model.inv_mass
+    for k in range(nq):
+        work.tmp_q[k] = inv[k] * Q[k]
+    if m > 0:
+        build_schur(model, work, m)
+        jac_times(work, m, work.tmp_q, work.rhs)
+        for i in range(m):
+            work.rhs[i] = work.gamma[i] - work.rhs[i]
+        work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
+    else:
+        work.rank[1] = 0
+    work.rank[0] = m
+    for k in range(nq):
+        qdd[k] = work.tmp_q[k]
+    add_jac_transpose(work, m, work.lam, inv, qdd)
+    return m

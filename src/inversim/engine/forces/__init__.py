@@ -1,0 +1,19 @@
+"""Force kinds.  Each is one module; register a new one by adding it to ``KINDS``.
+
+Every kind's ``evaluate(fi, ff, blob, q, qd, t, Q)`` adds its generalized force to ``Q`` and
+returns ``(potential_energy, dissipated_power, input_power)`` so that the energy balance can be
+closed.  Gravity is not a kind: it is part of every model (``Model.gravity``).
+"""
+
+from __future__ import annotations
+
+from ..registry import build_dispatcher
+from . import applied_load, line_spring_damper, rotational_spring_damper, spring_damper
+
+KINDS = [spring_damper, line_spring_damper, rotational_spring_damper, applied_load]
+KIND_ID = {m.NAME: k for k, m in enumerate(KINDS)}
+
+ARGS = "fi, ff, blob, q, qd, t, Q"
+dispatch = build_dispatcher(
+    "force_dispatch", KINDS, "evaluate", ARGS, returns="0.0, 0.0, 0.0"
+).dispatch

@@ -1,0 +1,35 @@
+"""Applied force and torque on a body, each component a tabulated function of time.
+
+Force ``(F_x(t), F_y(t))`` at a body point, in ground axes (``frame = 0``) or in the body's
+axes (``frame = 1``, the force turns with the body), and a torque ``tau(t)``.  The input power
+``F . v_P + tau omega`` is integrated as the work of applied loads.
+
+Integer parameters ``(body, fx_offset, fx_size, fy_offset, fy_size, tau_offset, tau_size,
+frame)`` (size 0 = component absent); floats ``(u, v)``.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import point, rotate
+from ..profiles import profile_eval
+
+NAME = "applied_load"
+
+
+@njit(cache=True, inline="always")
+def evaluate(fi, ff, blob, q, qd, t, Q):
+    b = fi[0]
+    if b < 0:
+        return 0.0, 0.0, 0.0
+    fx = profile_eval(blob[fi[1]:fi[1] + fi[2]], t)[0] if fi[2] > 0 else 0.0
+    fy = profile_eval(blob[fi[3]:fi[3] + fi[4]], t)[0] if fi[4] > 0 else 0.0
+    tau = profile_eval(blob[fi[5]:fi[5] + fi[6]], t)[0] if fi[6] > 0 else 0.0
+    if fi[7] == 1:
+        fx, fy = rotate(q[3 * b + 2], fx, fy)
+    _, _, vx, vy, rx, ry, w = point(q, qd, b, ff[0], ff[1])
+    Q[3 * b] += fx
+    Q[3 * b + 1] += fy
+    Q[3 * b + 2] += rx * fy - ry * fx + tau
+    return 0.0, 0.0, fx * vx + fy * vy + tau * w

@@ -1,0 +1,43 @@
+"""Spring-damper along a direction fixed in body A, e.g. along a prismatic joint's axis.
+
+Extension ``x = a_A . (P_B - P_A) - L0`` with ``a_A`` a unit vector of body A; generalized force
+``-(k x + c dx/dt) dx/dq`` (exact for a rotating axis).  Potential ``k x^2 / 2``; dissipated
+power ``c (dx/dt)^2``.  The paper's pallet suspension (``k_p``, ``b_p``, nominal length
+``h_o``) is one of these along the trolley normal.
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, axis_x, axis_y,
+stiffness, damping, free_length)``.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..kinematics import point, rotate
+
+NAME = "line_spring_damper"
+
+
+@njit(cache=True, inline="always")
+def evaluate(fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[0], fi[1]
+    k, c, free = ff[6], ff[7], ff[8]
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[0], ff[1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ff[2], ff[3])
+    if ba >= 0:
+        ax, ay = rotate(q[3 * ba + 2], ff[4], ff[5])
+    else:
+        ax, ay = ff[4], ff[5]
+    dx, dy = pbx - pax, pby - pay
+    ext = ax * dx + ay * dy - free
+    rate = wa * (-ay * dx + ax * dy) + ax * (vbx - vax) + ay * (vby - vay)
+    f = -(k * ext + c * rate)
+    if bb >= 0:
+        Q[3 * bb] += f * ax
+        Q[3 * bb + 1] += f * ay
+        Q[3 * bb + 2] += f * (-ax * rby + ay * rbx)
+    if ba >= 0:
+        Q[3 * ba] -= f * ax
+        Q[3 * ba + 1] -= f * ay
+        Q[3 * ba + 2] += f * ((-ay * dx + ax * dy) - (-ax * ray + ay * rax))
+    return 0.5 * k * ext * ext, c * rate * rate, 0.0

@@ -1,0 +1,32 @@
+"""Rotational spring-damper on the relative angle of two bodies (at a revolute joint).
+
+Torque on B ``tau = -k (theta_B - theta_A - theta_0) - c (omega_B - omega_A)``, the opposite on A;
+with A = ground it acts on B's absolute angle.  Potential ``k (...)^2 / 2``; dissipated power
+``c (omega_B - omega_A)^2``.
+
+Integer parameters ``(body_b, body_a)``; floats ``(stiffness, damping, neutral_angle)``.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+NAME = "rotational_spring_damper"
+
+
+@njit(cache=True, inline="always")
+def evaluate(fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[0], fi[1]
+    k, c, neutral = ff[0], ff[1], ff[2]
+    tb = q[3 * bb + 2] if bb >= 0 else 0.0
+    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    wb = qd[3 * bb + 2] if bb >= 0 else 0.0
+    wa = qd[3 * ba + 2] if ba >= 0 else 0.0
+    dev = tb - ta - neutral
+    rate = wb - wa
+    tau = -k * dev - c * rate
+    if bb >= 0:
+        Q[3 * bb + 2] += tau
+    if ba >= 0:
+        Q[3 * ba + 2] -= tau
+    return 0.5 * k * dev * dev, c * rate * rate, 0.0

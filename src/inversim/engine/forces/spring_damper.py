@@ -1,0 +1,44 @@
+"""Translational spring-damper between two points (force along the line joining them).
+
+Tension ``f = k (L - L0) + c dL/dt`` with ``L = |P_B - P_A|``; it pulls the points together.
+Potential ``k (L - L0)^2 / 2``; dissipated power ``c (dL/dt)^2``.
+
+Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, stiffness, damping,
+free_length)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..kinematics import point
+
+NAME = "spring_damper"
+
+
+@njit(cache=True, inline="always")
+def evaluate(fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[0], fi[1]
+    k, c, free = ff[4], ff[5], ff[6]
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[0], ff[1])
+    pax, pay, vax, vay, rax, ray, _ = point(q, qd, ba, ff[2], ff[3])
+    dx, dy = pbx - pax, pby - pay
+    length = math.hypot(dx, dy)
+    if length < 1e-300:
+        return 0.0, 0.0, 0.0
+    ux, uy = dx / length, dy / length
+    rate = ux * (vbx - vax) + uy * (vby - vay)
+    tension = k * (length - free) + c * rate
+    fx, fy = -tension * ux, -tension * uy  # on B
+    if bb >= 0:
+        Q[3 * bb] += fx
+        Q[3 * bb + 1] += fy
+        Q[3 * bb + 2] += rbx * fy - rby * fx
+    if ba >= 0:
+        Q[3 * ba] -= fx
+        Q[3 * ba + 1] -= fy
+        Q[3 * ba + 2] -= rax * fy - ray * fx
+    stretch = length - free
+    return 0.5 * k * stretch * stretch, c * rate * rate, 0.0

@@ -1,0 +1,314 @@
+"""The stepping loop: explicit Runge-Kutta with error control, projection and events (numba).
+
+One call integrates from ``t0`` towards ``t_end`` and returns at the first of: ``t_end``
+reached, a guard crossing (located, the state left just past it), the step record full, or a
+numerical failure.  The Python driver (``inversim.engine.simulate``) handles mode changes
+between calls, so this loop never changes the constraint set itself.
+
+The state is ``y = [q, qd, W_drive, W_dissipated, W_applied]``: the three work integrals ride
+along as quadratures so that the energy balance can be closed to the integration tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .dynamics import accelerations
+from .events import EVENT_TIME_TOLERANCE, crossed, guard_values
+from .projection import project
+
+STATUS_DONE = 0
+STATUS_EVENT = 1
+STATUS_RECORD_FULL = 2
+STATUS_RANK_CHANGE = 3  # the rank of the active rows changed during the last step
+STATUS_STEP_TOO_SMALL = -1
+STATUS_MAX_STEPS = -2
+STATUS_NOT_FINITE = -3
+STATUS_PROJECTION_FAILED = -4
+
+N_EXTRA = 3  # work integrals appended to the state
+
+
+@njit(cache=True)
+def rhs(model, data, work, t, y, ydot):
+    """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
+    nq = model.mass.shape[0]
+    m = accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], ydot[nq:2 * nq])
+    for k in range(nq):
+        ydot[k] = y[nq + k]
+    p_drive = 0.0
+    for i in range(m):
+        p_drive -= work.lam[i] * work.phit[i]
+    ydot[2 * nq] = p_drive
+    ydot[2 * nq + 1] = work.energy[1]
+    ydot[2 * nq + 2] = work.energy[2]
+    return m
+
+
+@njit(cache=True)
+def dense(y0, y1, f0, f1, K, p, h, theta, out):
+    """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
+    n = y0.shape[0]
+    if p.shape[0] > 0:
+        ns = p.shape[0]
+        deg = p.shape[1]
+        for i in range(n):
+            s = 0.0
+            for k in range(ns):
+                coef = 0.0
+                tp = theta
+                for j in range(deg):
+                    coef += p[k, j] * tp
+                    tp *= theta
+                s += K[k, i] * coef
+            out[i] = y0[i] + h * s
+    else:
+        t2 = theta * theta
+        t3 = t2 * theta
+        h00 = 2 * t3 - 3 * t2 + 1
+        h10 = t3 - 2 * t2 + theta
+        h01 = -2 * t3 + 3 * t2
+        h11 = t3 - t2
+        for i in range(n):
+            out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
+
+
+@njit(cache=True)
+def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span):
+    """Hairer-Wanner's starting step (as scipy's ``select_initial_step``)."""
+    n = y0.shape[0]
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d0 += (y0[i] / sc) ** 2
+        d1 += (f0[i] / sc) ** 2
+    d0 = math.sqrt(d0 / n)
+    d1 = math.sqrt(d1 / n)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, t_span, max_step)
+    y1 = y0 + h0 * f0
+    f1 = np.empty(n)
+    rhs(model, data, work, t0 + h0, y1, f1)
+    d2 = 0.0
+    for i in range(n):
+        sc = atol + abs(y0[i]) * rtol
+        d2 += ((f1[i] - f0[i]) / sc) ** 2
+    d2 = math.sqrt(d2 / n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
+    return min(100 * h0, h1, t_span, max_step)
+
+
+@njit(cache=True)
+def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp, gtmp):
+    """Illinois iteration for guard ``g`` on the step; returns ``(theta_left, theta_right)``."""
+    a, b = 0.0, 1.0
+    fa, fb = g0, g1
+    side = 0
+    tol = (EVENT_TIME_TOLERANCE + 4e-16 * abs(t0)) / max(h, 1e-300)
+    for _ in range(200):
+        if b - a <= tol:
+            break
+        if fb != fa:
+            m = b - fb * (b - a) / (fb - fa)
+        else:
+            m = 0.5 * (a + b)
+        if not (a < m < b) or (b - a) > 0.5 and _ % 8 == 7:
+            m = 0.5 * (a + b)
+        dense(y0, y1, f0, f1, K, p, h, m, ytmp)
+        guard_values(model, data, work, t0 + m * h, ytmp, gtmp)
+        fm = gtmp[g]
+        if crossed(direction, fa, fm) or (fm == 0.0):
+            b, fb = m, fm
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = m, fm
+            if side == 1:
+                fb *= 0.5
+            side = 1
+    return a, b
+
+
+@njit(cache=True)
+def integrate(
+    model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
+    t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
+    t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
+    counters, stats, g_prev,
+):
+    """Integrate in place from ``t0`` towards ``t_end``.
+
+    Returns ``(status, t, h_next, event_guard, eval_pos, rec_pos)``.  ``counters`` (int64):
+    steps, rejected, rhs evaluations, projection iterations, rank deficiency of the
+    active rows at the last step; ``stats`` (float): largest
+    position and velocity residual found before projection.  ``g_prev`` holds the guard values
+    at ``t0`` on entry and at the returned time on exit.
+    """
+    n = y.shape[0]
+    ns = c_.shape[0]
+    nq = model.mass.shape[0]
+    ng = model.guard_kind.shape[0]
+    K = np.zeros((ns, n))
+    y_new = np.empty(n)
+    y_stage = np.empty(n)
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    ytmp = np.empty(n)
+    g_new = np.empty(max(ng, 1))
+    gtmp = np.empty(max(ng, 1))
+    t = t0
+    rhs(model, data, work, t, y, f0)
+    counters[2] += 1
+    span = t_end - t0
+    if span <= 0.0:
+        return STATUS_DONE, t, h_in, -1, eval_pos, rec_pos
+    if adaptive:
+        h = h_in if h_in > 0.0 else initial_step(
+            model, data, work, t, y, f0, error_order, rtol, atol, max_step, span)
+    else:
+        h = h_in
+    h = min(h, max_step)
+    exponent = -1.0 / error_order
+    safety = 0.9
+    step_rejected = False
+    while True:
+        if counters[0] >= max_steps:
+            return STATUS_MAX_STEPS, t, h, -1, eval_pos, rec_pos
+        if record_steps and rec_pos >= rec_t.shape[0]:
+            return STATUS_RECORD_FULL, t, h, -1, eval_pos, rec_pos
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        last = False
+        if t + h >= t_end - min_step:
+            h = t_end - t
+            last = True
+        if h < min_step:
+            return STATUS_STEP_TOO_SMALL, t, h, -1, eval_pos, rec_pos
+        # stages
+        for i in range(n):
+            K[0, i] = f0[i]
+        for s in range(1, ns):
+            for i in range(n):
+                acc = 0.0
+                for j in range(s):
+                    acc += a_[s, j] * K[j, i]
+                y_stage[i] = y[i] + h * acc
+            rhs(model, data, work, t + c_[s] * h, y_stage, K[s])
+            counters[2] += 1
+        for i in range(n):
+            acc = 0.0
+            for s in range(ns):
+                acc += b_[s] * K[s, i]
+            y_new[i] = y[i] + h * acc
+        finite = True
+        for i in range(n):
+            if not math.isfinite(y_new[i]):
+                finite = False
+        if adaptive:
+            err = 0.0
+            for i in range(n):
+                acc = 0.0
+                for s in range(ns):
+                    acc += e_[s] * K[s, i]
+                sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+                err += (h * acc / sc) ** 2
+            err = math.sqrt(err / n) if finite else 1e10
+            if err > 1.0:
+                factor = max(0.2, safety * err ** exponent)
+                h *= factor
+                counters[1] += 1
+                step_rejected = True
+                continue
+            factor = 10.0 if err == 0.0 else min(10.0, safety * err ** exponent)
+            if step_rejected:
+                factor = min(1.0, factor)
+            step_rejected = False
+        else:
+            if not finite:
+                return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
+            factor = 1.0
+        t_new = t_end if last else t + h
+        # derivative at the end of the step (FSAL if the last stage is at c = 1 with b = a)
+        if adaptive and c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
+            for i in range(n):
+                f1[i] = K[ns - 1, i]
+        else:
+            rhs(model, data, work, t_new, y_new, f1)
+            counters[2] += 1
+        # events on the unprojected continuous extension
+        event_g = -1
+        theta_event = 2.0
+        if ng > 0:
+            guard_values(model, data, work, t_new, y_new, g_new)
+            for g in range(ng):
+                if crossed(model.guard_direction[g], g_prev[g], g_new[g]):
+                    tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
+                                    y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp, gtmp)
+                    if tr < theta_event:
+                        theta_event = tr
+                        event_g = g
+        if event_g >= 0:
+            t_hit = t + theta_event * h
+            while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
+                theta = (t_eval[eval_pos] - t) / h
+                dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
+                out_y[eval_pos, :] = ytmp
+                eval_pos += 1
+            dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+            for i in range(n):
+                y[i] = ytmp[i]
+            counters[0] += 1
+            guard_values(model, data, work, t_hit, y, g_prev)
+            if record_steps:
+                rec_t[rec_pos] = t_hit
+                rec_y[rec_pos, :] = y
+                rec_pos += 1
+            return STATUS_EVENT, t_hit, h * max(factor, 0.2), event_g, eval_pos, rec_pos
+        # dense output on the user's grid
+        while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_new:
+            theta = (t_eval[eval_pos] - t) / h
+            dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
+            out_y[eval_pos, :] = ytmp
+            eval_pos += 1
+        # accept, then project onto the constraints
+        for i in range(n):
+            y[i] = y_new[i]
+        pb, pa, vb, its, ok = project(model, data, work, t_new, y[:nq], y[nq:2 * nq],
+                                      proj_tol, proj_iter)
+        counters[3] += its
+        if pb > stats[0]:
+            stats[0] = pb
+        if vb > stats[1]:
+            stats[1] = vb
+        if not ok:
+            t = t_new
+            return STATUS_PROJECTION_FAILED, t, h, -1, eval_pos, rec_pos
+        t = t_new
+        counters[0] += 1
+        for i in range(n):
+            f0[i] = f1[i]
+        if not adaptive:
+            rhs(model, data, work, t, y, f0)  # fresh derivative at the projected state
+            counters[2] += 1
+        if ng > 0:
+            guard_values(model, data, work, t, y, g_prev)
+        if record_steps:
+            rec_t[rec_pos] = t
+            rec_y[rec_pos, :] = y
+            rec_pos += 1
+        if work.rank[1] != counters[4]:
+            counters[4] = work.rank[1]
+            if adaptive:
+                h = min(h * factor, max_step)
+            return STATUS_RANK_CHANGE, t, h, -1, eval_pos, rec_pos
+        if last:
+            return STATUS_DONE, t, h, -1, eval_pos, rec_pos
+        if adaptive:
+            h = min(h * factor, max_step)

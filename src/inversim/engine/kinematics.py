@@ -1,0 +1,58 @@
+"""Planar kinematics primitives shared by every constraint and force kind (numba).
+
+Conventions
+-----------
+Each moving body ``i`` owns three absolute coordinates ``q[3i:3i+3] = (x, y, theta)``: the
+position of its centre of mass in the ground frame and the angle of its body frame, counter-
+clockwise from ground +X.  Ground has index ``-1`` and no coordinates.  A point fixed in a body
+is given by its body-frame coordinates ``(u, v)`` relative to the centre of mass, so the mass
+matrix is diagonal.  ``perp(a) = (-a_y, a_x)`` is the counter-clockwise quarter turn.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def rotate(theta, u, v):
+    """Body-frame vector ``(u, v)`` expressed in ground: ``R(theta) (u, v)``."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return c * u - s * v, s * u + c * v
+
+
+@njit(cache=True, inline="always")
+def body_pose(q, qd, b):
+    """``(x, y, theta, vx, vy, omega)`` of body ``b``; ground returns zeros."""
+    if b < 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    k = 3 * b
+    return q[k], q[k + 1], q[k + 2], qd[k], qd[k + 1], qd[k + 2]
+
+
+@njit(cache=True, inline="always")
+def point(q, qd, b, u, v):
+    """Ground position, velocity and lever arm of the body point ``(u, v)`` of body ``b``.
+
+    Returns ``(px, py, vx, vy, rx, ry, omega)`` where ``r = R(theta)(u, v)`` is the arm from the
+    centre of mass.  For ground, ``(u, v)`` already is the ground position.
+    """
+    if b < 0:
+        return u, v, 0.0, 0.0, 0.0, 0.0, 0.0
+    k = 3 * b
+    rx, ry = rotate(q[k + 2], u, v)
+    w = qd[k + 2]
+    return q[k] + rx, q[k + 1] + ry, qd[k] - w * ry, qd[k + 1] + w * rx, rx, ry, w
+
+
+@njit(cache=True, inline="always")
+def set_row(jac, rows_body, r, slot, b, cx, cy, ct):
+    """Write the Jacobian coefficients of body ``b`` into row ``r``, slot 0 or 1."""
+    rows_body[r, slot] = b
+    o = 3 * slot
+    jac[r, o] = cx
+    jac[r, o + 1] = cy
+    jac[r, o + 2] = ct

@@ -1,0 +1,114 @@
+"""Evaluation of everything a user reads at the output times (numba).
+
+For each output state: projection onto the constraints (so that reported values satisfy them
+to round-off), accelerations, multipliers in the full row numbering, the generalized
+constraint force each constraint applies to each of its two bodies, residuals, and energies.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .dynamics import (
+    accelerations,
+    add_jac_transpose,
+    assemble_rows,
+    build_schur,
+    jac_times,
+    solve_schur,
+)
+from .projection import project, residuals
+
+
+@njit(cache=True)
+def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con):
+    """Active rows as a dense Jacobian ``J`` (rows x nq) with ``phi``, ``phit``; returns m."""
+    m = assemble_rows(model, data, work, t, q, qd)
+    for i in range(m):
+        for k in range(J.shape[1]):
+            J[i, k] = 0.0
+        for slot in range(2):
+            b = work.rows_body[i, slot]
+            if b >= 0:
+                for k in range(3):
+                    J[i, 3 * b + k] += work.jac[i, 3 * slot + k]
+        phi[i] = work.phi[i]
+        phit[i] = work.phit[i]
+        row_con[i] = work.row_con[i]
+    return m
+
+
+@njit(cache=True)
+def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, lam_out,
+                     phit_out, gen_out, pos_res, vel_res, energy_out, drift_out):
+    """Fill the output arrays for states ``ys`` at times ``ts`` (one mode throughout).
+
+    ``gen_out[p, c, slot, 0:3]`` is the generalized force ``J_slot^T lambda`` that constraint
+    ``c`` applies to the body in ``slot`` (0: body B, 1: body A).  ``energy_out[p]`` holds
+    kinetic, gravity potential, spring potential, dissipated power, applied power, drive
+    power.  ``drift_out[p]`` the position residual before projection.
+    """
+    nq = model.mass.shape[0]
+    nc = model.con_kind.shape[0]
+    for p in range(ts.shape[0]):
+        t = ts[p]
+        q = ys[p, :nq]
+        qd = ys[p, nq:2 * nq]
+        if do_project:
+            before, _, _, _, _ = project(model, data, work, t, q, qd, proj_tol, 8)
+            drift_out[p] = before
+        residuals(model, data, work, t, q, qd, pos_res[p], vel_res[p])
+        m = accelerations(model, data, work, t, q, qd, qdd_out[p])
+        # expand the compact multipliers into the full row numbering
+        for i in range(lam_out.shape[1]):
+            lam_out[p, i] = 0.0
+            phit_out[p, i] = 0.0
+        r = 0
+        r_full = 0
+        drive = 0.0
+        for c in range(nc):
+            n = model.con_rows[c]
+            for slot in range(2):
+                for k in range(3):
+                    gen_out[p, c, slot, k] = 0.0
+            if data.active[c] == 1:
+                for j in range(n):
+                    li = work.lam[r + j]
+                    lam_out[p, r_full + j] = li
+                    phit_out[p, r_full + j] = work.phit[r + j]
+                    drive -= li * work.phit[r + j]
+                    for slot in range(2):
+                        if work.rows_body[r + j, slot] >= 0:
+                            for k in range(3):
+                                gen_out[p, c, slot, k] += work.jac[r + j, 3 * slot + k] * li
+                r += n
+            r_full += n
+        kin = 0.0
+        for k in range(nq):
+            kin += 0.5 * model.mass[k] * qd[k] * qd[k]
+        energy_out[p, 0] = kin
+        energy_out[p, 1] = work.energy[3]
+        energy_out[p, 2] = work.energy[0]
+        energy_out[p, 3] = work.energy[1]
+        energy_out[p, 4] = work.energy[2]
+        energy_out[p, 5] = drive
+        _ = m
+
+
+@njit(cache=True)
+def impact(model, data, work, t, q, qd, new_rows_mask, restitution_target):
+    """Velocity jump at an impact: ``qd+ = qd- + M^-1 J^T Lambda`` such that every active row
+    has ``J qd+ + Phi_t = target``: ``-e`` times its approach velocity for rows that just
+    closed (``new_rows_mask``), zero for the others.  Returns the compact row count and leaves
+    the impulses in ``work.lam``."""
+    m = assemble_rows(model, data, work, t, q, qd)
+    build_schur(model, work, m)
+    jac_times(work, m, qd, work.rhs)
+    for i in range(m):
+        v = work.rhs[i] + work.phit[i]
+        c = work.row_con[i]
+        target = -restitution_target[c] * v if new_rows_mask[c] == 1 else 0.0
+        work.rhs[i] = target - v
+    solve_schur(work, m, work.rhs, work.lam)
+    add_jac_transpose(work, m, work.lam, model.inv_mass, qd)
+    return m

@@ -1,0 +1,94 @@
+"""Projection of positions and velocities onto the active constraints (numba).
+
+After every accepted step the state is moved to the nearest point (in the kinetic-energy
+metric ``M``) that satisfies the constraints: Newton iterations
+``q <- q - M^-1 Phi_q^T S^-1 Phi`` until ``|Phi| <= tol``, then one linear correction of the
+velocities ``qd <- qd - M^-1 Phi_q^T S^-1 (Phi_q qd + Phi_t)``.  This holds the residuals at
+round-off instead of letting them drift (the paper reports 0.3 mm of drift).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
+
+
+@njit(cache=True)
+def max_abs(x, m):
+    v = 0.0
+    for i in range(m):
+        a = abs(x[i])
+        if a > v:
+            v = a
+    return v
+
+
+@njit(cache=True)
+def project(model, data, work, t, q, qd, tol, max_iter):
+    """Project ``q`` then ``qd`` in place.
+
+    Returns ``(position_residual_before, position_residual_after, velocity_residual_before,
+    iterations, converged)``.
+    """
+    nq = q.shape[0]
+    neg_inv = work.scratch_q
+    for k in range(nq):
+        neg_inv[k] = -model.inv_mass[k]
+    m = assemble_rows(model, data, work, t, q, qd)
+    before = max_abs(work.phi, m)
+    after = before
+    it = 0
+    converged = True
+    if m == 0:
+        return 0.0, 0.0, 0.0, 0, True
+    while after > tol:
+        if it >= max_iter:
+            converged = False
+            break
+        build_schur(model, work, m)
+        solve_schur(work, m, work.phi, work.rhs)
+        add_jac_transpose(work, m, work.rhs, neg_inv, q)
+        it += 1
+        previous = after
+        m = assemble_rows(model, data, work, t, q, qd)
+        after = max_abs(work.phi, m)
+        if after > 0.5 * previous and after > 1e3 * tol:
+            # no longer converging quadratically: the pose is singular or the step was bad
+            if it >= 3:
+                converged = after <= tol
+                break
+    build_schur(model, work, m)
+    jac_times(work, m, qd, work.rhs)
+    for i in range(m):
+        work.rhs[i] += work.phit[i]
+    vel_before = max_abs(work.rhs, m)
+    sol = work.lam  # borrowed as scratch; the next right-hand side overwrites it
+    solve_schur(work, m, work.rhs, sol)
+    add_jac_transpose(work, m, sol, neg_inv, qd)
+    return before, after, vel_before, it, converged
+
+
+@njit(cache=True)
+def residuals(model, data, work, t, q, qd, out_pos, out_vel):
+    """Position and velocity residual of every row of every active constraint.
+
+    Writes into ``out_pos``/``out_vel`` indexed by the model's full row numbering (inactive
+    constraints give 0) and returns the compact row count.
+    """
+    m = assemble_rows(model, data, work, t, q, qd)
+    jac_times(work, m, qd, work.rhs)
+    for i in range(out_pos.shape[0]):
+        out_pos[i] = 0.0
+        out_vel[i] = 0.0
+    r_full = 0
+    r = 0
+    for c in range(model.con_kind.shape[0]):
+        n = model.con_rows[c]
+        if data.active[c] == 1:
+            for k in range(n):
+                out_pos[r_full + k] = work.phi[r + k]
+                out_vel[r_full + k] = work.rhs[r + k] + work.phit[r + k]
+            r += n
+        r_full += n
+    return m

@@ -1,0 +1,264 @@
+"""The result of a simulation: status, counters, time series, events, and tidy tables."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Event:
+    """Something that happened during a run.
+
+    ``kind`` is one of ``"released"`` (a unilateral constraint's multiplier reached zero),
+    ``"closed"`` (a gap closed: contact or joint limit, with an impact), ``"bounced"``,
+    ``"curve_join"`` (a point passed a join of its curve), ``"user"`` (a user event),
+    ``"rank_change"`` (the active constraints became dependent or independent again: a
+    singular pose or a redundancy), ``"mode"`` (a mode fixed at a restart).
+    """
+
+    time: float
+    element: str
+    kind: str
+    detail: dict[str, Any] = field(default_factory=dict)
+
+    def __str__(self) -> str:
+        extra = ", ".join(f"{k}={_fmt(v)}" for k, v in self.detail.items())
+        return f"t = {self.time:.6f} s  {self.kind:<11} {self.element}" + (
+            f"  ({extra})" if extra else "")
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(str(x) for x in v) + "]"
+    return str(v)
+
+
+@dataclass
+class Result:
+    """Outcome of :func:`~inversim.engine.simulate`.
+
+    Attributes
+    ----------
+    status : str
+        ``"success"`` (reached the end), ``"terminated"`` (a terminal event) or ``"failed"``.
+    message : str
+    counters : dict
+        ``steps``, ``rejected_steps``, ``rhs_evaluations``, ``projection_iterations``,
+        ``events``, ``max_drift_position`` (largest constraint residual found before a
+        projection, m or rad), ``max_drift_velocity``.
+    t : (n,) array
+    q, qd, qdd : (n, nq) arrays
+    multipliers : (n, rows) array, full row numbering (``compiled.row_labels``), 0 when inactive
+    phit : (n, rows) array, explicit time derivative of each row
+    generalized : (n, n_constraints, 2, 3) array
+        Generalized force ``J^T lambda`` of each constraint on its body B (slot 0) and body A
+        (slot 1): ``(F_x, F_y, M)`` in ground axes, ``M`` about that body's centre of mass.
+    residual_position, residual_velocity : (n, rows) arrays (after projection)
+    drift : (n,) array, position residual of the integrator's state before projection
+    active : (n, n_constraints) bool array, the mode at each output time
+    energy : dict of (n,) arrays
+    events : list of Event
+    assembly : AssemblyReport or None
+    """
+
+    compiled: Any
+    status: str
+    message: str
+    counters: dict[str, float]
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    multipliers: np.ndarray
+    phit: np.ndarray
+    generalized: np.ndarray
+    residual_position: np.ndarray
+    residual_velocity: np.ndarray
+    drift: np.ndarray
+    active: np.ndarray
+    energy: dict[str, np.ndarray]
+    events: list[Event]
+    assembly: Any = None
+
+    @property
+    def success(self) -> bool:
+        return self.status in ("success", "terminated")
+
+    def __repr__(self) -> str:
+        return (f"Result(status={self.status!r}, t=[{self.t[0]:.4g}, {self.t[-1]:.4g}] s, "
+                f"points={self.t.size}, steps={self.counters['steps']}, "
+                f"events={len(self.events)})")
+
+    # --------------------------------------------------------------- access
+    def coordinate(self, name: str) -> np.ndarray:
+        """Time series of a coordinate, e.g. ``"bar.theta"``."""
+        names = self.compiled.coordinate_names
+        if name not in names:
+            raise KeyError(f"no coordinate {name!r}; coordinates: {', '.join(names)}")
+        return self.q[:, names.index(name)]
+
+    def point(self, body: str, point) -> np.ndarray:
+        """Ground position ``(n, 2)`` of a body point (marker name or body-frame pair)."""
+        b = self.compiled.system.body(body)
+        u, v = b.local(point)
+        if b.is_ground:
+            return np.tile([u, v], (self.t.size, 1))
+        i = 3 * b.index
+        th = self.q[:, i + 2]
+        c, s = np.cos(th), np.sin(th)
+        return np.column_stack([self.q[:, i] + c * u - s * v, self.q[:, i + 1] + s * u + c * v])
+
+    def point_velocity(self, body: str, point) -> np.ndarray:
+        b = self.compiled.system.body(body)
+        u, v = b.local(point)
+        if b.is_ground:
+            return np.zeros((self.t.size, 2))
+        i = 3 * b.index
+        th, w = self.q[:, i + 2], self.qd[:, i + 2]
+        c, s = np.cos(th), np.sin(th)
+        rx, ry = c * u - s * v, s * u + c * v
+        return np.column_stack([self.qd[:, i] - w * ry, self.qd[:, i + 1] + w * rx])
+
+    def multiplier(self, name: str) -> np.ndarray:
+        """Multipliers ``(n, rows)`` of constraint ``name``."""
+        return self.multipliers[:, self.compiled.rows_of(name)]
+
+    def reaction(self, name: str):
+        """Reaction of constraint ``name`` on its body B, as a pandas DataFrame.
+
+        Columns: ``fx, fy`` (ground axes, N), ``f_along, f_across`` (body B's axes: x along,
+        y across), ``magnitude``, ``moment`` (about the joint point on B, N m, or about B's
+        centre of mass where the element has no point), ``active``.
+        """
+        import pandas as pd
+
+        c = self.compiled.constraint_index.get(name)
+        if c is None:
+            raise KeyError(f"no constraint named {name!r}; constraints: "
+                           f"{', '.join(self.compiled.constraint_names)}")
+        el = self.compiled.element(name)
+        gen = self.generalized[:, c, 0, :]
+        fx, fy, m = gen[:, 0], gen[:, 1], gen[:, 2].copy()
+        bb = el.bodies[0]
+        if bb >= 0:
+            body = self.compiled.system.bodies[bb]
+            th = self.q[:, 3 * bb + 2]
+            c_, s_ = np.cos(th), np.sin(th)
+            along = c_ * fx + s_ * fy
+            across = -s_ * fx + c_ * fy
+            pt = el.points.get("b")
+            if pt is not None:
+                u, v = body.local(pt)
+                rx, ry = c_ * u - s_ * v, s_ * u + c_ * v
+                m = m - (rx * fy - ry * fx)
+        else:
+            along, across = fx, fy
+        return pd.DataFrame({
+            "t": self.t, "fx": fx, "fy": fy, "f_along": along, "f_across": across,
+            "magnitude": np.hypot(fx, fy), "moment": m, "active": self.active[:, c],
+        })
+
+    def driver(self, name: str):
+        """Force or torque and power of a driven constraint (``driven_point``/``driven_angle``).
+
+        Columns: ``force_x, force_y`` (on the driven body), ``force_tangential`` (along the
+        path; for an angle driver: ``torque``) and ``power`` (W).
+        """
+        import pandas as pd
+
+        lam = self.multiplier(name)
+        rows = self.compiled.rows_of(name)
+        phit = self.phit[:, rows]
+        power = -(lam * phit).sum(axis=1)
+        el = self.compiled.element(name)
+        if el.kind == "driven_angle":
+            return pd.DataFrame({"t": self.t, "torque": lam[:, 0], "power": power})
+        speed = np.hypot(phit[:, 0], phit[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tx = np.where(speed > 0, -phit[:, 0] / speed, np.nan)
+            ty = np.where(speed > 0, -phit[:, 1] / speed, np.nan)
+        return pd.DataFrame({
+            "t": self.t, "force_x": lam[:, 0], "force_y": lam[:, 1],
+            "force_tangential": lam[:, 0] * tx + lam[:, 1] * ty, "power": power,
+        })
+
+    def energy_balance(self):
+        """Energy terms and the balance error, J.
+
+        ``error = (T + V_gravity + V_springs) - (initial) - (W_drive + W_applied
+        - W_dissipated - E_impacts)``; zero up to the integration error.
+        """
+        import pandas as pd
+
+        e = self.energy
+        total = e["kinetic"] + e["potential_gravity"] + e["potential_springs"]
+        supplied = e["work_drive"] + e["work_applied"] - e["dissipated"] - e["impact_loss"]
+        return pd.DataFrame({
+            "t": self.t, **{k: v for k, v in e.items()}, "mechanical": total,
+            "error": (total - total[0]) - (supplied - supplied[0]),
+        })
+
+    def max_residual(self) -> tuple[float, float]:
+        """Largest position and velocity residual over the outputs."""
+        return (float(np.abs(self.residual_position).max(initial=0.0)),
+                float(np.abs(self.residual_velocity).max(initial=0.0)))
+
+    # --------------------------------------------------------------- export
+    def to_frame(self):
+        """A wide table: time, every coordinate, rate and acceleration, every multiplier and
+        residual, and the energy terms; one row per output time."""
+        import pandas as pd
+
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        names = self.compiled.coordinate_names
+        for k, n in enumerate(names):
+            cols[n] = self.q[:, k]
+        for k, n in enumerate(names):
+            cols[f"{n}_rate"] = self.qd[:, k]
+        for k, n in enumerate(names):
+            cols[f"{n}_accel"] = self.qdd[:, k]
+        for k, n in enumerate(self.compiled.row_labels):
+            cols[f"lambda:{n}"] = self.multipliers[:, k]
+        for k, n in enumerate(self.compiled.row_labels):
+            cols[f"residual:{n}"] = self.residual_position[:, k]
+        for k, n in enumerate(self.compiled.row_labels):
+            cols[f"residual_rate:{n}"] = self.residual_velocity[:, k]
+        for k, v in self.energy.items():
+            cols[f"energy:{k}"] = v
+        return pd.DataFrame(cols)
+
+    def to_parquet(self, path) -> Path:
+        return write_table(self.to_frame(), path)
+
+    def to_csv(self, path) -> Path:
+        return write_table(self.to_frame(), path)
+
+
+def write_table(frame, path) -> Path:
+    """Write a DataFrame atomically (temporary file in the same folder, then rename); the
+    format follows the suffix: ``.parquet`` or ``.csv``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    os.close(fd)
+    try:
+        if path.suffix == ".parquet":
+            frame.to_parquet(tmp, index=False)
+        elif path.suffix == ".csv":
+            frame.to_csv(tmp, index=False)
+        else:
+            raise ValueError(f"table path {str(path)!r}: suffix must be .parquet or .csv")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

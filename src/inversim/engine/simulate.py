@@ -1,0 +1,418 @@
+"""The simulation driver: assembly, the stepping loop between events, resets, outputs.
+
+The numba loop (:mod:`~inversim.engine.integrate`) runs with a fixed constraint set and
+returns at every event; here, in Python, the mode is changed (a contact releases or closes, a
+joint reaches its limit), impacts are applied, the state is made consistent again and the loop
+restarts.  Events are rare (a handful per run), so this costs little.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .assembly import assemble as assemble_state
+from .dynamics import accelerations
+from .events import guard_values
+from .integrate import (
+    N_EXTRA,
+    STATUS_DONE,
+    STATUS_EVENT,
+    STATUS_MAX_STEPS,
+    STATUS_NOT_FINITE,
+    STATUS_PROJECTION_FAILED,
+    STATUS_RANK_CHANGE,
+    STATUS_RECORD_FULL,
+    STATUS_STEP_TOO_SMALL,
+    integrate,
+)
+from .integrators import METHODS
+from .outputs import evaluate_outputs, impact
+from .projection import project
+from .result import Event, Result
+from .system import CompiledSystem, System
+from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY, make_work
+
+__all__ = ["simulate", "SimulationError"]
+
+FAILURES = {
+    STATUS_STEP_TOO_SMALL: "step size became too small",
+    STATUS_MAX_STEPS: "maximum number of steps reached",
+    STATUS_NOT_FINITE: "the state became non-finite",
+    STATUS_PROJECTION_FAILED: "projection onto the constraints did not converge",
+}
+
+
+class SimulationError(ValueError):
+    """Bad simulation settings (not a numerical outcome: those are a Result's status)."""
+
+
+def simulate(
+    system: System | CompiledSystem,
+    t_end: float,
+    *,
+    t_start: float = 0.0,
+    t_eval=None,
+    method: str = "dopri5",
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    step: float | None = None,
+    max_step: float = math.inf,
+    max_steps: int = 1_000_000,
+    max_events: int = 10_000,
+    assemble: bool = True,
+    fixed=(),
+    projection_tolerance: float = 1e-13,
+    q0=None,
+    qd0=None,
+    data=None,
+) -> Result:
+    """Simulate a system from ``t_start`` to ``t_end``.
+
+    Parameters
+    ----------
+    system : System or CompiledSystem
+    t_end : float
+        End time, s.
+    t_eval : array_like, optional
+        Output times (within ``[t_start, t_end]``, increasing); by default every accepted step.
+    method : {"dopri5", "rk4"}
+        Dormand-Prince 5(4) with error control (``rtol``, ``atol``), or classical Runge-Kutta
+        with the fixed ``step``.  ``step`` with ``"dopri5"`` fixes its step too.
+    max_step : float
+        Largest step, s (adaptive methods).
+    assemble : bool
+        Move the initial coordinates and velocities onto the constraints first (see
+        :func:`~inversim.engine.assembly.assemble`, ``fixed`` is passed to it).
+    projection_tolerance : float
+        Position residual (m, rad) the projection after each step iterates down to.
+    q0, qd0, data
+        Initial coordinates, velocities and mode flags instead of the system's.
+
+    Returns
+    -------
+    Result
+        Its ``status`` says whether the run reached ``t_end``; numerical trouble is reported
+        there, not raised.
+
+    Examples
+    --------
+    >>> from inversim.engine import System, simulate
+    >>> s = System()
+    >>> ball = s.add_body("ball", mass=1.0, inertia=1e-3, position=(0.0, 0.0))
+    >>> r = simulate(s, 0.5, t_eval=[0.0, 0.5])
+    >>> round(float(r.coordinate("ball.y")[-1]), 6)   # free fall: -g t^2 / 2
+    -1.22625
+    """
+    compiled = system.compile() if isinstance(system, System) else system
+    if not isinstance(compiled, CompiledSystem):
+        raise SimulationError(f"system must be a System or CompiledSystem, got {type(system)}")
+    if method not in METHODS:
+        raise SimulationError(f"method = {method!r}; valid: {', '.join(METHODS)}")
+    t_start, t_end = float(t_start), float(t_end)
+    if not (math.isfinite(t_end) and t_end > t_start):
+        raise SimulationError(f"t_end = {t_end!r} s must be finite and > t_start = {t_start} s")
+    tab = METHODS[method]
+    adaptive = tab.adaptive and step is None
+    if step is not None and not (step > 0 and math.isfinite(step)):
+        raise SimulationError(f"step = {step!r} s; a positive step is required")
+    if not tab.adaptive and step is None:
+        raise SimulationError(f"method {method!r} is fixed-step: give step (s)")
+    for name, v in (("rtol", rtol), ("atol", atol)):
+        if not (v > 0 and math.isfinite(v)):
+            raise SimulationError(f"{name} = {v!r}; a positive tolerance is required")
+    if not max_step > 0:
+        raise SimulationError(f"max_step = {max_step!r} s; it must be > 0")
+    model = compiled.model
+    data = data if data is not None else compiled.new_data()
+    work = make_work(model)
+    nq = compiled.n_coordinates
+    report = None
+    if assemble:
+        q, qd, report = assemble_state(compiled, data, t_start, q0, qd0, fixed=fixed)
+    else:
+        q = np.array(compiled.q0 if q0 is None else q0, dtype=float)
+        qd = np.array(compiled.qd0 if qd0 is None else qd0, dtype=float)
+    y = np.concatenate([q, qd, np.zeros(N_EXTRA)])
+    ny = y.size
+    record_steps = t_eval is None
+    if record_steps:
+        t_eval_arr = np.zeros(0)
+        cap = 1024
+    else:
+        t_eval_arr = np.asarray(t_eval, dtype=float).ravel()
+        if t_eval_arr.size == 0:
+            raise SimulationError("t_eval is empty; give output times or None for every step")
+        if np.any(np.diff(t_eval_arr) <= 0):
+            raise SimulationError("t_eval must be strictly increasing")
+        if t_eval_arr[0] < t_start - 1e-12 or t_eval_arr[-1] > t_end + 1e-12:
+            raise SimulationError(
+                f"t_eval spans [{t_eval_arr[0]}, {t_eval_arr[-1]}] s, outside "
+                f"[t_start, t_end] = [{t_start}, {t_end}] s")
+        cap = 1
+    out_y = np.zeros((t_eval_arr.size, ny))
+    rec_t = np.zeros(cap)
+    rec_y = np.zeros((cap, ny))
+    counters = np.zeros(5, dtype=np.int64)
+    stats = np.zeros(2)
+    ng = model.guard_kind.shape[0]
+    g_prev = np.zeros(max(ng, 1))
+    events: list[Event] = []
+    impact_losses: list[tuple[float, float]] = []
+    scale = _force_scale(compiled)
+    driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance)
+
+    t = t_start
+    driver.settle(t, y, first=True)
+    if record_steps:
+        rec_t[0] = t
+        rec_y[0] = y
+    rec_pos = 1 if record_steps else 0
+    eval_pos = 0
+    segments = [(0, data.active.copy())]  # (first output index, mode from there on)
+    guard_values(model, data, work, t, y, g_prev)
+    counters[4] = work.rank[1]
+    stops = [tb for tb, _ in compiled.time_breakpoints if t_start < tb < t_end] + [t_end]
+    stop_i = 0
+    h = step if step is not None else 0.0
+    status, message = "success", f"reached t_end = {t_end} s"
+    n_events = 0
+    while True:
+        target = stops[stop_i]
+        code, t, h_next, g_hit, eval_pos, rec_pos = integrate(
+            model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
+            t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
+            t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
+            g_prev,
+        )
+        if adaptive:
+            h = h_next
+        if code == STATUS_RECORD_FULL:
+            rec_t = np.concatenate([rec_t, np.zeros(rec_t.size)])
+            rec_y = np.vstack([rec_y, np.zeros_like(rec_y)])
+            continue
+        if code in FAILURES:
+            status = "failed"
+            message = f"{FAILURES[code]} at t = {t:.9g} s"
+            break
+        if code == STATUS_RANK_CHANGE:
+            events.append(driver.rank_event(t, y, int(work.rank[1])))
+        if code == STATUS_EVENT:
+            n_events += 1
+            if n_events > max_events:
+                status, message = "failed", f"more than max_events = {max_events} events " \
+                    f"(chattering contact?) by t = {t:.9g} s"
+                break
+            terminal = driver.handle(int(g_hit), t, y)
+            out_index = eval_pos if not record_steps else rec_pos - 1
+            if record_steps:
+                # the point at the event belongs to the old mode; repeat it for the new one
+                if rec_pos >= rec_t.size:
+                    rec_t = np.concatenate([rec_t, np.zeros(rec_t.size)])
+                    rec_y = np.vstack([rec_y, np.zeros_like(rec_y)])
+                rec_t[rec_pos] = t
+                rec_y[rec_pos] = y
+                rec_pos += 1
+                out_index = rec_pos - 1
+            segments.append((out_index, data.active.copy()))
+            guard_values(model, data, work, t, y, g_prev)
+            counters[4] = work.rank[1]
+            if terminal:
+                status = "terminated"
+                message = f"terminal event {compiled.guards[g_hit].name!r} at t = {t:.9g} s"
+                break
+            continue
+        if t >= target - 1e-15 * max(1.0, abs(target)):
+            if stop_i == len(stops) - 1:
+                break
+            stop_i += 1
+    if record_steps:
+        ts = rec_t[:rec_pos].copy()
+        ys = rec_y[:rec_pos].copy()
+    else:
+        n_out = eval_pos
+        ts = t_eval_arr[:n_out].copy()
+        ys = out_y[:n_out].copy()
+    counters_out = {
+        "steps": int(counters[0]), "rejected_steps": int(counters[1]),
+        "rhs_evaluations": int(counters[2]), "projection_iterations": int(counters[3]),
+        "events": len(events), "max_drift_position": float(stats[0]),
+        "max_drift_velocity": float(stats[1]),
+    }
+    return _collect(compiled, data, work, ts, ys, segments, events, impact_losses, status,
+                    message, counters_out, report, projection_tolerance)
+
+
+class _Driver:
+    """Mode changes and resets between integration calls."""
+
+    def __init__(self, compiled, data, work, events, impact_losses, scale, tol):
+        self.c = compiled
+        self.model = compiled.model
+        self.data = data
+        self.work = work
+        self.events = events
+        self.impact_losses = impact_losses
+        self.lam_tol = 1e-10 * scale
+        self.tol = tol
+        self.nq = compiled.n_coordinates
+
+    def kinetic(self, y) -> float:
+        qd = y[self.nq:2 * self.nq]
+        return 0.5 * float(np.dot(self.model.mass, qd * qd))
+
+    def project(self, t, y):
+        nq = self.nq
+        project(self.model, self.data, self.work, t, y[:nq], y[nq:2 * nq], self.tol, 20)
+
+    def release(self, c: int, t: float, reason: str, value: float) -> None:
+        d = self.data
+        d.active[c] = 0
+        name = self.c.constraint_names[c]
+        self.events.append(Event(t, name, "released", {"multiplier": value, "why": reason}))
+        for k in np.nonzero(self.model.con_follows == c)[0]:
+            if d.active[k]:
+                d.active[k] = 0
+                self.events.append(Event(t, self.c.constraint_names[k], "released",
+                                         {"why": f"follows {name}"}))
+
+    def close(self, c: int, t: float, y) -> None:
+        """Activate constraint ``c`` with an impact (Newton's law, its restitution)."""
+        d, nq = self.data, self.nq
+        d.active[c] = 1
+        t_before = self.kinetic(y)
+        mask = np.zeros(self.model.con_kind.shape[0], dtype=np.int64)
+        mask[c] = 1
+        self.project(t, y)
+        impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask,
+               self.model.con_restitution)
+        loss = t_before - self.kinetic(y)
+        self.impact_losses.append((t, loss))
+        e = float(self.model.con_restitution[c])
+        name = self.c.constraint_names[c]
+        self.events.append(Event(t, name, "closed", {"energy_lost": loss, "restitution": e}))
+        if e > 0.0:
+            d.active[c] = 0  # it bounces: the gap opens again at once
+            self.events.append(Event(t, name, "bounced", {}))
+
+    def multiplier_of(self, c: int, m: int) -> float:
+        for i in range(m):
+            if self.work.row_con[i] == c:
+                return float(self.work.lam[i])
+        return 0.0
+
+    def settle(self, t: float, y, first: bool = False) -> None:
+        """Make the mode consistent at ``t``: release unilateral constraints that would pull,
+        close gaps that are shut (with an impact if approaching)."""
+        model, d, nq = self.model, self.data, self.nq
+        scratch = self.work.phi.shape[0] - 1
+        from .dynamics import evaluate_constraint
+
+        for _ in range(4 * max(1, model.con_kind.shape[0])):
+            self.project(t, y)
+            changed = False
+            for c in np.nonzero(model.con_unilateral)[0]:
+                if d.active[c]:
+                    continue
+                evaluate_constraint(model, d, self.work, c, t, y[:nq], y[nq:2 * nq], scratch)
+                if self.work.phi[scratch] < -1e-9:
+                    self.close(int(c), t, y)
+                    changed = True
+            qdd = np.empty(nq)
+            m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
+            worst, worst_c = -self.lam_tol, -1
+            for c in np.nonzero(model.con_unilateral)[0]:
+                if d.active[c]:
+                    lam = self.multiplier_of(int(c), m)
+                    if lam < worst:
+                        worst, worst_c = lam, int(c)
+            if worst_c >= 0:
+                self.release(worst_c, t, "multiplier negative at start" if first else
+                             "multiplier negative after a mode change", worst)
+                changed = True
+            if not changed:
+                return
+
+    def handle(self, g: int, t: float, y) -> bool:
+        """Apply the reset of guard ``g``; returns whether the run stops."""
+        model = self.model
+        kind = int(model.guard_kind[g])
+        idx = int(model.guard_index[g])
+        guard = self.c.guards[g]
+        if kind == GUARD_UNILATERAL:
+            if self.data.active[idx]:
+                self.release(idx, t, "multiplier reached zero", 0.0)
+            else:
+                self.close(idx, t, y)
+        elif kind == GUARD_CURVE_JOIN:
+            self.events.append(Event(t, guard.element, "curve_join",
+                                     {"arc_length": float(model.guard_value[g])}))
+        elif kind in (GUARD_COORDINATE, GUARD_VELOCITY):
+            self.events.append(Event(t, guard.name, "user", {"terminal": guard.terminal}))
+        self.settle(t, y)
+        return bool(guard.terminal)
+
+    def rank_event(self, t: float, y, deficiency: int) -> Event:
+        from .assembly import _rows, dependent_constraints
+
+        nq = self.nq
+        J, _, _, row_con = _rows(self.c, self.data, self.work, t, y[:nq], y[nq:2 * nq])
+        names = dependent_constraints(self.c, J, row_con, tol=1e-4)
+        what = "singular" if deficiency > 0 else "regular again"
+        return Event(t, ", ".join(names) if names else "constraints", "rank_change",
+                     {"rank_deficiency": deficiency, "configuration": what,
+                      "elements": names})
+
+
+def _force_scale(compiled) -> float:
+    g = float(np.hypot(*compiled.system.gravity))
+    total = float(sum(b.mass for b in compiled.system.bodies))
+    return max(total * max(g, 1.0), 1e-6)
+
+
+def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, status, message,
+             counters, report, tol) -> Result:
+    model = compiled.model
+    n = ts.size
+    nq = compiled.n_coordinates
+    rows = compiled.n_rows
+    nc = model.con_kind.shape[0]
+    qdd = np.zeros((n, nq))
+    lam = np.zeros((n, rows))
+    phit = np.zeros((n, rows))
+    gen = np.zeros((n, nc, 2, 3))
+    pres = np.zeros((n, rows))
+    vres = np.zeros((n, rows))
+    energy = np.zeros((n, 6))
+    drift = np.zeros(n)
+    active = np.zeros((n, nc), dtype=bool)
+    bounds = [s[0] for s in segments[1:]] + [n]
+    from .types import Data
+
+    for (start, mode), end in zip(segments, bounds, strict=True):
+        start = min(start, n)
+        end = min(max(end, start), n)
+        if end <= start:
+            continue
+        d = Data(active=mode.copy(), con_state=data.con_state.copy())
+        sl = slice(start, end)
+        ys_seg = np.ascontiguousarray(ys[sl])
+        evaluate_outputs(model, d, work, ts[sl], ys_seg, True, tol, qdd[sl], lam[sl], phit[sl],
+                         gen[sl], pres[sl], vres[sl], energy[sl], drift[sl])
+        ys[sl] = ys_seg
+        active[sl] = mode.astype(bool)
+    loss = np.zeros(n)
+    for t_imp, e in impact_losses:
+        loss[ts >= t_imp - 1e-15] += e
+    q = ys[:, :nq]
+    qd = ys[:, nq:2 * nq]
+    energy_d = {
+        "kinetic": energy[:, 0], "potential_gravity": energy[:, 1],
+        "potential_springs": energy[:, 2], "work_drive": ys[:, 2 * nq],
+        "dissipated": ys[:, 2 * nq + 1], "work_applied": ys[:, 2 * nq + 2],
+        "impact_loss": loss, "power_drive": energy[:, 5], "power_dissipated": energy[:, 3],
+        "power_applied": energy[:, 4],
+    }
+    return Result(compiled, status, message, counters, ts, q, qd, qdd, lam, phit, gen, pres,
+                  vres, drift, active, energy_d, events, report)

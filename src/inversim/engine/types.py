@@ -1,0 +1,84 @@
+"""The static ``Model`` and the changing ``Data`` of a compiled system (flat numpy arrays).
+
+Following MuJoCo's split, everything the numba kernels need is in two namedtuples of arrays:
+
+``Model`` -- topology and parameters, fixed during a run:
+    ``inv_mass``/``mass`` (diagonal of M per coordinate, ``3 * n_bodies``), ``gravity``;
+    per constraint ``c``: ``con_kind``, ``con_rows`` (row count), ``con_int[c]``/``con_float[c]``
+    (the kind's parameters), ``con_unilateral`` (1: admissible while ``Phi >= 0``, active while
+    its multiplier ``>= 0``), ``con_restitution`` (impact law when it closes), ``con_follows``
+    (index of a constraint whose release also releases this one, ``-1`` none);
+    per force element: ``frc_kind``, ``frc_int``, ``frc_float``;
+    per guard (event function) ``g``: ``guard_kind``, ``guard_index``, ``guard_value``,
+    ``guard_direction`` (-1 falling, +1 rising, 0 both), ``guard_terminal``;
+    ``blob`` -- curves and profiles, addressed by offsets in the integer parameters.
+
+``Data`` -- what changes: ``active`` (mode flag per constraint) and ``con_state`` (warm starts,
+e.g. the nearest curve point).  Time and state travel as arguments.
+
+``Work`` -- preallocated scratch arrays so that the right-hand side allocates nothing.
+
+The multipliers follow ``M qdd = Q + Phi_q^T lambda`` (the paper's Eq. 20 sign): for a gap
+``Phi >= 0`` a positive multiplier pushes the bodies apart.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+Model = namedtuple(
+    "Model",
+    [
+        "n_bodies", "mass", "inv_mass", "gravity",
+        "con_kind", "con_rows", "con_int", "con_float", "con_unilateral", "con_restitution",
+        "con_follows",
+        "frc_kind", "frc_int", "frc_float",
+        "guard_kind", "guard_index", "guard_value", "guard_direction", "guard_terminal",
+        "blob", "max_rows",
+    ],
+)
+
+Data = namedtuple("Data", ["active", "con_state"])
+
+Work = namedtuple(
+    "Work",
+    [
+        "rows_body", "jac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
+        "Q", "tmp_q", "energy", "rank", "scratch_q", "scratch_qd",
+    ],
+)
+
+# guard kinds
+GUARD_UNILATERAL = 0  # gap while inactive, multiplier while active
+GUARD_CURVE_JOIN = 1  # nearest-point arc length of a point-on-curve crossing a segment join
+GUARD_COORDINATE = 2  # q[index] - value
+GUARD_VELOCITY = 3  # qd[index] - value
+
+INT_WIDTH = 8
+FLOAT_WIDTH = 12
+
+
+def make_work(model: Model) -> Work:
+    """Allocate the scratch arrays for ``model``."""
+    m = max(int(model.max_rows), 1)
+    nq = model.mass.shape[0]
+    return Work(
+        rows_body=np.full((m, 2), -1, dtype=np.int64),
+        jac=np.zeros((m, 6)),
+        phi=np.zeros(m),
+        phit=np.zeros(m),
+        gamma=np.zeros(m),
+        row_con=np.zeros(m, dtype=np.int64),
+        S=np.zeros((m, m)),
+        L=np.zeros((m, m)),
+        rhs=np.zeros(m),
+        lam=np.zeros(m),
+        Q=np.zeros(nq),
+        tmp_q=np.zeros(nq),
+        energy=np.zeros(4),  # potential (springs), dissipated power, input power, gravity pot.
+        rank=np.zeros(2, dtype=np.int64),  # rows, rank-deficiency count of the last solve
+        scratch_q=np.zeros(nq),
+        scratch_qd=np.zeros(nq),
+    )

@@ -1,0 +1,277 @@
+"""``inversim compare``: hold a simulation run against measured marker tracks.
+
+::
+
+    inversim compare RUN_DIR measured.csv --map hip=hip --map centre=body_centre \\
+        [--layout auto] [--frame-rate 400] [--calibrate-length a,b,0.1m] \\
+        [--pixel-to-metre 0.001] [--origin-marker m] [--offset search|0.05] --out DIR
+
+Reads ``RUN_DIR/timeseries.parquet`` (or a .parquet/.csv file given directly), reads and
+calibrates the measured file, checks its quality, aligns and compares, then writes to
+``--out``: ``errors.csv`` (tidy table, SI), ``summary.csv``, ``summary.json``,
+``quality.txt`` and figures (``trajectories.png``, ``errors.png`` and, when relevant,
+``orientation.png``, ``alignment.png``, ``configurations.png``).  ``--map MEASURED=SIM``
+pairs a measured marker with a simulated point.
+
+Call :func:`register` from the main parser, or :func:`run_compare` with parsed arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from inversim.analysis.compare import compare, sim_points
+from inversim.analysis.identify import prediction_horizon
+from inversim.analysis.tracks import Calibration, TrackFormatError, assess, read_tracks
+from inversim.interfaces.plots import validation as vplots
+from inversim.units import UnitError, parse_quantity
+
+__all__ = ["register", "build_parser", "run_compare", "main"]
+
+
+class CompareError(Exception):
+    """A user error: bad argument or input (printed without a traceback)."""
+
+
+def _add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", metavar="RUN_DIR",
+                   help="simulation run directory with timeseries.parquet (or the file itself)")
+    p.add_argument("measured", metavar="MEASURED", help="tracked marker file (CSV)")
+    p.add_argument("--map", dest="maps", action="append", default=[], metavar="MEAS=SIM",
+                   help="pair a measured marker with a simulated point (repeat)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    g = p.add_argument_group("reading the measured file")
+    g.add_argument("--layout", default="auto",
+                   choices=["auto", "plain", "wide", "columns", "tracker", "dltdv",
+                            "deeplabcut"])
+    g.add_argument("--frame-rate", metavar="HZ", help="frames per second (rows are frames)")
+    g.add_argument("--time-column", metavar="COL", help="time column (name or 0-based index)")
+    g.add_argument("--names", metavar="A,B,...", help="marker names in file order")
+    g.add_argument("--unit", metavar="UNIT", help="unit of the file: px (default), m, mm, cm")
+    g.add_argument("--likelihood", type=float, default=0.6, metavar="P",
+                   help="DeepLabCut likelihood threshold (default 0.6)")
+    g = p.add_argument_group("calibration (pixel data)")
+    g.add_argument("--calibrate-length", metavar="A,B,LENGTH",
+                   help="markers A and B are LENGTH apart (e.g. pivot,joint,0.1m)")
+    g.add_argument("--pixel-to-metre", metavar="S", help="metres per pixel (e.g. 0.001 or 1mm)")
+    g.add_argument("--origin-marker", metavar="M", help="world origin at the median of M")
+    g.add_argument("--x-direction", metavar="A,B", help="rotate so A->B is world +x")
+    g.add_argument("--flip-y", action=argparse.BooleanOptionalAction, default=None,
+                   help="flip the image y axis (default: yes for pixel data with y down)")
+    g = p.add_argument_group("comparison")
+    g.add_argument("--offset", default="0", metavar="search|SECONDS",
+                   help="time offset added to the measured clock, or 'search' (default 0)")
+    g.add_argument("--search", default="-1,1", metavar="LO,HI",
+                   help="offset search interval in s (default -1,1)")
+    g.add_argument("--angle", dest="angles", action="append", default=[],
+                   metavar="A,B[,SIM_ANGLE]", help="compare the angle of segment A->B (repeat)")
+    g.add_argument("--time-range", metavar="T0,T1", help="only measured samples in T0..T1 s")
+    g.add_argument("--threshold", metavar="LENGTH",
+                   help="report the prediction horizon: first time the error exceeds LENGTH")
+    g.add_argument("--segment", dest="segments", action="append", default=[],
+                   metavar="A,B,...", help="markers to join in configuration plots (repeat)")
+    g.add_argument("--every", type=int, default=20, help="frames between plot symbols")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A stand-alone parser for ``compare`` (the same arguments as the subcommand)."""
+    p = argparse.ArgumentParser(prog="inversim compare", description=__doc__.split("\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_arguments(p)
+    return p
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add the ``compare`` subcommand to ``subparsers`` (from ``add_subparsers()``).
+
+    The subcommand's ``func`` default is :func:`run_compare`.
+    """
+    p = subparsers.add_parser("compare", help="compare a run with measured marker tracks",
+                              description=__doc__.split("\n\n")[0],
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_arguments(p)
+    p.set_defaults(func=run_compare)
+    return p
+
+
+def _pair_list(text: str, n: int | tuple[int, ...], what: str) -> list[str]:
+    parts = [s.strip() for s in text.split(",")]
+    ok = (len(parts) in n) if isinstance(n, tuple) else len(parts) == n
+    if not ok or not all(parts):
+        raise CompareError(f"{what}: expected {n} comma-separated values, got {text!r}")
+    return parts
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _read_sim(run_dir: str) -> pd.DataFrame:
+    p = Path(run_dir)
+    f = p / "timeseries.parquet" if p.is_dir() else p
+    if not f.exists():
+        raise CompareError(f"no simulation time series at {f} (run `inversim run --out DIR`)")
+    sim = pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)
+    if "t" not in sim.columns:
+        raise CompareError(f"{f} has no time column 't'")
+    return sim
+
+
+def _clean(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {str(k): _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if hasattr(v, "item"):
+        return _clean(v.item())
+    return v
+
+
+def _run(args) -> int:
+    sim = _read_sim(args.run_dir)
+    mapping = {}
+    for m in args.maps:
+        if "=" not in m:
+            raise CompareError(f"--map {m!r}: write MEASURED=SIMULATED, e.g. --map hip=hip")
+        a, b = (s.strip() for s in m.split("=", 1))
+        mapping[a] = b
+    if not mapping:
+        raise CompareError(f"give at least one --map MEASURED=SIM; simulated points: "
+                           f"{sim_points(sim)}")
+    names = [s.strip() for s in args.names.split(",")] if args.names else None
+    time_column = args.time_column
+    if time_column is not None and time_column.isdigit():
+        time_column = int(time_column)
+    tracks = read_tracks(args.measured, layout=args.layout, frame_rate=args.frame_rate,
+                         time_column=time_column, unit=args.unit, names=names,
+                         likelihood_threshold=args.likelihood)
+    print(f"measured: {tracks!r}\n  layout {tracks.source['layout']} "
+          f"({tracks.source['detected']}), time from {tracks.source['time']}")
+    quality = assess(tracks)
+
+    opts = {"flip_y": args.flip_y, "origin_marker": args.origin_marker}
+    if args.x_direction:
+        opts["x_direction"] = tuple(_pair_list(args.x_direction, 2, "--x-direction"))
+    cal = None
+    if args.calibrate_length and args.pixel_to_metre:
+        raise CompareError("give --calibrate-length or --pixel-to-metre, not both")
+    if args.calibrate_length:
+        a, b, length = _pair_list(args.calibrate_length, 3, "--calibrate-length")
+        cal = Calibration.from_known_length(tracks, a, b, length, **opts)
+    elif args.pixel_to_metre:
+        cal = Calibration.from_scale(args.pixel_to_metre, tracks, **opts)
+    elif tracks.unit == "px":
+        raise CompareError("the measured data are in pixels: give --calibrate-length A,B,LENGTH "
+                           "or --pixel-to-metre S (or --unit m if they are metres)")
+    elif args.origin_marker or args.x_direction:
+        cal = Calibration.from_scale(1.0, tracks, **opts)
+    world = cal.apply(tracks) if cal is not None else tracks
+    if cal is not None:
+        print(str(cal))
+
+    search = tuple(float(parse_quantity(s, "s", name="--search"))
+                   for s in _pair_list(args.search, 2, "--search"))
+    offset = args.offset.strip()
+    offset = "search" if offset.lower() == "search" else parse_quantity(offset, "s",
+                                                                         name="--offset")
+    time_range = None
+    if args.time_range:
+        t0, t1 = _pair_list(args.time_range, 2, "--time-range")
+        time_range = (parse_quantity(t0, "s", name="--time-range"),
+                      parse_quantity(t1, "s", name="--time-range"))
+    orientations = []
+    for a in args.angles:
+        parts = _pair_list(a, (2, 3), "--angle")
+        orientations.append(tuple(parts))
+    res = compare(sim, world, mapping, offset, orientations=orientations or None,
+                  search=search, time_range=time_range)
+
+    horizons = {}
+    threshold = None
+    if args.threshold:
+        threshold = parse_quantity(args.threshold, "m", name="--threshold")
+        for name in res.summary.loc[res.summary["kind"] == "position", "name"]:
+            t, e = res.error(name)
+            horizons[name] = prediction_horizon(t, e, threshold)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / "errors.csv", res.table.to_csv(index=False))
+    _atomic_write(out / "summary.csv", res.summary.to_csv(index=False))
+    _atomic_write(out / "quality.txt", str(quality) + "\n")
+    summary = {
+        "run": str(args.run_dir), "measured": str(args.measured),
+        "tracks": {k: v for k, v in tracks.source.items()},
+        "calibration": None if cal is None else {
+            "scale_m_per_unit": cal.scale, "rotation_rad": cal.rotation,
+            "translation_m": list(cal.translation), "flip_y": cal.flip_y,
+            "description": cal.description},
+        "quality": {"missing": quality.missing, "n_gaps": len(quality.gaps),
+                    "n_outliers": len(quality.outliers), "n_time_gaps": len(quality.time_gaps)},
+        "comparison": res.to_dict(),
+    }
+    if threshold is not None:
+        summary["prediction_horizon"] = {"threshold_m": threshold,
+                                         "horizon_s": {k: v for k, v in horizons.items()}}
+    _atomic_write(out / "summary.json", json.dumps(_clean(summary), indent=2) + "\n")
+    figs = [vplots.plot_trajectories(res, every=args.every, path=out / "trajectories.png"),
+            vplots.plot_errors(res, threshold=threshold, path=out / "errors.png")]
+    if orientations:
+        figs.append(vplots.plot_orientation(res, path=out / "orientation.png"))
+    if res.alignment is not None:
+        figs.append(vplots.plot_alignment(res.alignment, unit="m",
+                                          path=out / "alignment.png"))
+    if args.segments:
+        segs = [[s.strip() for s in seg.split(",")] for seg in args.segments]
+        figs.append(vplots.plot_configurations(res, segments=segs,
+                                               path=out / "configurations.png"))
+    del figs
+
+    print(str(quality))
+    print(str(res))
+    for k, v in horizons.items():
+        txt = "beyond the data" if math.isinf(v) else f"{v:.4g} s"
+        print(f"  prediction horizon {k} (error > {1e3 * threshold:.3g} mm): {txt}")
+    print(f"wrote {out}/: errors.csv, summary.csv, summary.json, quality.txt, figures")
+    return 0
+
+
+def run_compare(args: argparse.Namespace) -> int:
+    """Run the ``compare`` command with parsed arguments; returns the exit status.
+
+    User errors (missing files, unknown markers, bad values) are printed to stderr as one
+    line and give status 2.
+    """
+    try:
+        return _run(args)
+    except (CompareError, TrackFormatError, UnitError, FileNotFoundError, KeyError,
+            ValueError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"inversim compare: error: {msg}", file=sys.stderr)
+        return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry point: ``python -m inversim.interfaces.cli_compare ...``."""
+    return run_compare(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
