@@ -117,11 +117,12 @@ def test_full_pipeline_pixels_to_errors(tmp_path):
     assert row.loc["pivot", "rmse"] == pytest.approx(math.sqrt(2) * sigma_m, rel=0.15)
     ang_noise = math.sqrt(2) * noise / (L / S_TRUE)  # rad, from two noisy ends
     assert row.loc["pivot->tip", "rmse"] == pytest.approx(ang_noise, rel=0.2)
+    assert row.loc["pivot->tip vs body_angle", "rmse"] == pytest.approx(ang_noise, rel=0.2)
     assert row.loc["pivot->tip", "sim_name"] == "pivot->tip"
     tab = res.table
     assert set(tab["kind"]) == {"position", "orientation"}
-    assert len(tab) == 3 * tracks.n_frames  # tip, pivot, one orientation name
-    assert str(res).count("RMSE") == 3
+    assert len(tab) == 4 * tracks.n_frames  # tip, pivot, two orientations
+    assert str(res).count("RMSE") == 4
 
 
 def test_bias_max_and_when():
@@ -222,18 +223,18 @@ def test_plots_return_figures_and_save_atomically(tmp_path, comparison):
     from inversim.analysis.identify import identify
 
     figs = {
-        "traj.png": vp.plot_trajectories(comparison, every=25, path=tmp_path / "traj.png"),
-        "orient.png": vp.plot_orientation(comparison, path=tmp_path / "orient.png"),
-        "err.png": vp.plot_errors(comparison, threshold=0.001, path=tmp_path / "err.png"),
+        "traj.png": vp.plot_trajectories(comparison, every=25, path=tmp_path / "traj.png", dpi=60),
+        "orient.png": vp.plot_orientation(comparison, path=tmp_path / "orient.png", dpi=60),
+        "err.png": vp.plot_errors(comparison, threshold=0.001, path=tmp_path / "err.png", dpi=60),
         "conf.pdf": vp.plot_configurations(comparison, segments=[["pivot", "tip"]],
-                                           times=[0.5, 1.0, 1.5], path=tmp_path / "conf.pdf"),
+                                           times=[0.5, 1.0, 1.5], path=tmp_path / "conf.pdf", dpi=60),
         "align.svg": vp.plot_alignment(comparison.alignment, unit="m",
-                                       path=tmp_path / "align.svg"),
+                                       path=tmp_path / "align.svg", dpi=60),
     }
     t = np.linspace(0, 1, 100)
     y = 1 + 2 * t + np.random.default_rng(0).normal(0, 0.1, t.size)
     fit = identify(lambda p: p[0] + p[1] * t - y, [0.0, 1.0])
-    figs["ident.png"] = vp.plot_identification(fit, t, unit="m", path=tmp_path / "ident.png")
+    figs["ident.png"] = vp.plot_identification(fit, t, unit="m", path=tmp_path / "ident.png", dpi=60)
     for name, fig in figs.items():
         assert isinstance(fig, Figure)
         assert (tmp_path / name).stat().st_size > 1000
@@ -284,8 +285,10 @@ def test_cli_compare_end_to_end(tmp_path, capsys):
     args = parse(["compare", str(run), str(meas), "--map", "pivot=pivot", "--map", "tip=toe",
                   "--frame-rate", "400", "--names", "pivot,tip",
                   "--calibrate-length", f"pivot,tip,{L * 1000}mm", "--origin-marker", "pivot",
-                  "--offset", "search", "--search", "-0.5,0.5", "--angle", "pivot,tip,body",
-                  "--threshold", "5mm", "--segment", "pivot,tip", "--out", str(out)])
+                  f"--gravity={math.sin(ALPHA)},{math.cos(ALPHA)}", "--dpi", "50",
+                  "--offset", "search", "--search", "0.5", "--angle", "pivot,tip,body",
+                  "--threshold", "5mm", "--segment", "pivot,tip", "--rigid", "pivot,tip",
+                  "--out", str(out)])
     assert args.func is cli_compare.run_compare
     assert args.func(args) == 0
     text = capsys.readouterr().out
@@ -293,21 +296,22 @@ def test_cli_compare_end_to_end(tmp_path, capsys):
     for f in ("errors.csv", "summary.csv", "summary.json", "quality.txt", "trajectories.png",
               "errors.png", "orientation.png", "alignment.png", "configurations.png"):
         assert (out / f).stat().st_size > 0, f
+    assert "Rigid pivot-tip: mean 875" in (out / "quality.txt").read_text()  # 0.35 m / 0.4 mm
     js = json.loads((out / "summary.json").read_text())
     assert js["comparison"]["offset_s"] == pytest.approx(DELTA, abs=1e-3)
     assert js["calibration"]["scale_m_per_unit"] == pytest.approx(S_TRUE, rel=1e-3)
     errors = pd.read_csv(out / "errors.csv")
-    assert set(errors["name"]) == {"pivot", "tip", "pivot->tip"}
-    # the camera roll is not corrected (no gravity option): the error is the rotation
+    assert set(errors["name"]) == {"pivot", "tip", "pivot->tip vs body_angle"}
     tip = js["comparison"]["quantities"][1]
-    assert tip["name"] == "tip" and tip["rmse"] > 0.01
+    assert tip["name"] == "tip" and tip["rmse"] == pytest.approx(math.sqrt(2) * 0.5 * S_TRUE,
+                                                                 rel=0.2)
     assert "horizon_s" in js["prediction_horizon"]
 
 
 def test_cli_compare_user_errors(tmp_path, capsys):
     run, meas = make_run(tmp_path)
-    base = [str(run), str(meas), "--map", "tip=toe", "--frame-rate", "400", "--out",
-            str(tmp_path / "o")]
+    base = [str(run), str(meas), "--map", "tip=toe", "--frame-rate", "400", "--names",
+            "pivot,tip", "--dpi", "40", "--out", str(tmp_path / "o")]
     assert cli_compare.main(base) == 2
     assert "in pixels" in capsys.readouterr().err
     assert cli_compare.main([str(tmp_path), str(meas), "--map", "a=b", "--out", "x"]) == 2
@@ -316,3 +320,6 @@ def test_cli_compare_user_errors(tmp_path, capsys):
     assert "knee" in capsys.readouterr().err
     assert cli_compare.main(base + ["--pixel-to-metre", "0.4 mm", "--offset", "soon"]) == 2
     assert "--offset" in capsys.readouterr().err
+    assert cli_compare.main(base + ["--pixel-to-metre", "0.4 mm", "--search=-0.2,0.1",
+                                    "--offset", "search"]) == 0
+    assert "searched -0.2..+0.1 s" in capsys.readouterr().out

@@ -160,6 +160,11 @@ def test_plain_layout(tmp_path):
     assert np.isnan(tr["marker1"][2]).all()  # a missing coordinate drops the point
     tr2 = read_tracks(p, frame_rate="400 Hz", names=["pivot", "joint"])
     assert tr2.names == ["pivot", "joint"]
+    # a row of empty fields is a frame without points; it keeps the frame count
+    q = write(tmp_path, "holes.csv", "1,2,3,4\n,,,\n5,6,7,8\n\n")
+    tr3 = read_tracks(q, frame_rate=10)
+    assert tr3.n_frames == 3 and tr3.times[2] == pytest.approx(0.2)
+    assert np.isnan(tr3["marker1"][1]).all()
 
 
 def test_plain_with_time_column_whitespace_and_mm(tmp_path):
@@ -394,7 +399,7 @@ def test_gaps_and_outliers_found_exactly():
     g = next(g for g in rep.gaps if g.n_frames == 25)
     assert g.t_start == pytest.approx(1000 / 400) and g.end_frame == 1024
     text = str(rep)
-    assert "tip: frames 1000-1024 (25 frames" in text and "frame 2000" in text
+    assert "tip: frames 1000-1024 (25 frames" in text and "at the start" in text and "frame 2000" in text
 
 
 def test_no_false_alarms_on_clean_tracks():

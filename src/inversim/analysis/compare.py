@@ -319,8 +319,8 @@ class Comparison:
     def __str__(self) -> str:
         lines = [f"Comparison: {len(self.summary)} quantities, time offset {self.offset:+.6g} s"
                  + (" (searched)" if self.alignment is not None else "")]
-        if self.alignment is not None and self.alignment.at_edge:
-            lines.append("  WARNING: the offset is at the edge of the search interval")
+        if self.alignment is not None:
+            lines.append(f"  {self.alignment}")
         for r in self.summary.itertuples():
             if r.kind == "position":
                 lines.append(
@@ -375,9 +375,10 @@ def compare(
         ``"search"`` finds it with :func:`align_time` on the x, y of all mapped markers.
     orientations : sequence of tuples, optional
         ``(marker_from, marker_to)``: the measured segment angle against the same segment
-        between the mapped simulated points; ``(marker_from, marker_to, name)``: against the
-        simulated angle ``name`` (column ``<name>_angle`` or ``name``), which must then
-        measure the same line (wrap-aware: errors in (−pi, pi]).
+        between the mapped simulated points (named ``"from->to"`` in the results);
+        ``(marker_from, marker_to, name)``: against the simulated angle ``name`` (column
+        ``<name>_angle`` or ``name``), which must then measure the same line (named
+        ``"from->to vs <column>"``).  Wrap-aware: errors in (−pi, pi].
     search : (float, float)
         Offset interval for ``"search"``, s.
     time_range : (float or None, float or None), optional
@@ -389,6 +390,18 @@ def compare(
     Returns
     -------
     Comparison
+
+    Examples
+    --------
+    A measurement that sits 2 mm to the right of the simulated point:
+
+    >>> ts = np.linspace(0, 1, 101)
+    >>> sim = pd.DataFrame({"t": ts, "hip_x": ts, "hip_y": 0 * ts})
+    >>> meas = MarkerTracks(ts[10:50], {"hip": np.column_stack([ts[10:50] + 0.002,
+    ...                                                         0 * ts[10:50]])}, unit="m")
+    >>> r = compare(sim, meas, {"hip": "hip"}).summary.iloc[0]
+    >>> round(float(r["rmse"]), 9), round(float(r["bias_x"]), 9), int(r["n"])
+    (0.002, 0.002, 40)
     """
     if isinstance(sim, MarkerTracks):
         sim = sim.to_frame(wide=True)
@@ -473,7 +486,9 @@ def compare(
             sim_name = col
         err = wrap_angle(theta_m - theta_s)
         err[~(np.isfinite(theta_m) & np.isfinite(theta_s))] = np.nan
-        name = f"{a}->{b}"
+        name = f"{a}->{b}" if angle is None else f"{a}->{b} vs {sim_name}"
+        if any(r["name"] == name for r in rows):
+            raise ValueError(f"quantity {name!r} listed twice")
         st = _stats(tm, err)
         okk = np.isfinite(err)
         rows.append({"name": name, "kind": "orientation", "sim_name": sim_name, "unit": "rad",

@@ -771,24 +771,68 @@ def _isnull(v: Any) -> bool:
     return isinstance(v, float) and math.isnan(v)
 
 
-def _column(values: list[Any]) -> pd.Series:
-    """A metric column with a dtype chosen from the values alone (so it is reproducible)."""
+def _kind(values: Sequence[Any]) -> str:
+    """Column kind from the values alone (so that it is reproducible): null, bool, int,
+    float or str (mixed kinds become str)."""
     nonnull = [v for v in values if not _isnull(v)]
     if not nonnull:
-        return pd.Series([np.nan] * len(values), dtype="float64")
+        return "null"
     if all(isinstance(v, bool | np.bool_) for v in nonnull):
-        if len(nonnull) == len(values):
-            return pd.Series([bool(v) for v in values], dtype=bool)
-        return pd.Series([None if _isnull(v) else bool(v) for v in values], dtype="boolean")
-    numeric = all(
+        return "bool"
+    if all(
         isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool | np.bool_)
         for v in nonnull
-    )
-    if numeric:
+    ):
         if len(nonnull) == len(values) and all(isinstance(v, int | np.integer) for v in nonnull):
-            return pd.Series([int(v) for v in values], dtype="int64")
+            return "int"
+        return "float"
+    return "str"
+
+
+def _column(values: Sequence[Any]) -> pd.Series:
+    """A metric column for the pandas table (dtype from :func:`_kind`)."""
+    kind = _kind(values)
+    if kind == "null":
+        return pd.Series([np.nan] * len(values), dtype="float64")
+    if kind == "bool":
+        if not any(_isnull(v) for v in values):
+            return pd.Series([bool(v) for v in values], dtype=bool)
+        return pd.Series([None if _isnull(v) else bool(v) for v in values], dtype="boolean")
+    if kind == "int":
+        return pd.Series([int(v) for v in values], dtype="int64")
+    if kind == "float":
         return pd.Series([np.nan if _isnull(v) else float(v) for v in values], dtype="float64")
     return pd.Series([None if _isnull(v) else str(v) for v in values], dtype=object)
+
+
+def _arrow_column(values: Sequence[Any]):
+    """The same column as a pyarrow array (cheaper than pandas for the small chunk files)."""
+    import pyarrow as pa
+
+    kind = _kind(values)
+    if kind == "null":
+        return pa.array([None] * len(values), type=pa.float64())
+    if kind == "bool":
+        return pa.array([None if _isnull(v) else bool(v) for v in values], type=pa.bool_())
+    if kind == "int":
+        return pa.array([int(v) for v in values], type=pa.int64())
+    if kind == "float":
+        return pa.array([None if _isnull(v) else float(v) for v in values], type=pa.float64())
+    return pa.array([None if _isnull(v) else str(v) for v in values], type=pa.string())
+
+
+def _metric_names(raw: Sequence[Mapping[str, Any]], param_names: Sequence[str]) -> list[str]:
+    names: dict[str, None] = {}
+    for r in raw:
+        for k in r["metrics"] or ():
+            names.setdefault(k)
+    clash = [m for m in names if m in _RESERVED or m in param_names]
+    if clash:
+        raise ValueError(
+            f"metric name(s) {', '.join(clash)} clash with the run_id/error/ok columns or with "
+            f"parameter names; rename them in the evaluator"
+        )
+    return list(names)
 
 
 def _build_table(
@@ -797,26 +841,34 @@ def _build_table(
     param_names: Sequence[str],
 ) -> pd.DataFrame:
     """Assemble the result table from raw run rows (sorted by run_id) and their parameters."""
-    metric_names: dict[str, None] = {}
-    for r in raw:
-        for k in r["metrics"] or ():
-            metric_names.setdefault(k)
-    clash = [m for m in metric_names if m in _RESERVED or m in param_names]
-    if clash:
-        raise ValueError(
-            f"metric name(s) {', '.join(clash)} clash with the run_id/error/ok columns or with "
-            f"parameter names; rename them in the evaluator"
-        )
     cols: dict[str, pd.Series] = {
         "run_id": pd.Series([int(r["run_id"]) for r in raw], dtype="int64")
     }
     for p in param_names:
         cols[p] = pd.Series([float(pr[p]) for pr in param_rows], dtype="float64")
-    for m in metric_names:
+    for m in _metric_names(raw, param_names):
         cols[m] = _column([(r["metrics"] or {}).get(m) for r in raw])
     cols["error"] = pd.Series([r["error"] for r in raw], dtype=object)
     cols["ok"] = pd.Series([r["error"] is None for r in raw], dtype=bool)
     return pd.DataFrame(cols)
+
+
+def _build_arrow(
+    raw: Sequence[Mapping[str, Any]],
+    param_rows: Sequence[Mapping[str, float]],
+    param_names: Sequence[str],
+):
+    """The rows of one chunk as a pyarrow table with the columns of :func:`_build_table`."""
+    import pyarrow as pa
+
+    cols = {"run_id": pa.array([int(r["run_id"]) for r in raw], type=pa.int64())}
+    for p in param_names:
+        cols[p] = pa.array([float(pr[p]) for pr in param_rows], type=pa.float64())
+    for m in _metric_names(raw, param_names):
+        cols[m] = _arrow_column([(r["metrics"] or {}).get(m) for r in raw])
+    cols["error"] = pa.array([r["error"] for r in raw], type=pa.string())
+    cols["ok"] = pa.array([r["error"] is None for r in raw], type=pa.bool_())
+    return pa.table(cols)
 
 
 def _raw_from_records(
@@ -1131,8 +1183,10 @@ class _Store:
             done[index] = raw
         return done
 
-    def write_chunk(self, index: int, table: pd.DataFrame) -> None:
-        atomic_write(self.chunk_path(index), lambda p: table.to_parquet(p, index=False))
+    def write_chunk(self, index: int, table: Any) -> None:
+        import pyarrow.parquet as pq
+
+        atomic_write(self.chunk_path(index), lambda p: pq.write_table(table, p))
 
 
 def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
@@ -1271,7 +1325,7 @@ def run_sweep(
     def on_result(k: int, rows: list[dict[str, Any]]) -> None:
         results[k] = rows
         if store is not None:
-            store.write_chunk(k, _build_table(rows, [param_rows[i] for i in ids(k)], names))
+            store.write_chunk(k, _build_arrow(rows, [param_rows[i] for i in ids(k)], names))
 
     todo = [
         (k, [(i, {**base, **spec_rows[i]}) for i in ids(k)])

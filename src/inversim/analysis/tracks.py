@@ -452,7 +452,8 @@ def _split_rows(lines: list[str], delimiter: str | None) -> list[_Row]:
         return rows
     reader = csv.reader(lines, delimiter=delimiter)
     for i, cells in enumerate(reader, start=1):
-        if not any(c.strip() for c in cells):
+        # skip blank lines only: a row of empty fields (",,,") is a frame with no points
+        if not cells or (len(cells) == 1 and not cells[0].strip()):
             continue
         if cells[0].lstrip().startswith("#"):
             continue
@@ -1421,8 +1422,11 @@ class QualityReport:
         out.append(f"Gaps (runs of missing points): {len(self.gaps)}"
                    + ("" if self.gaps else " - none"))
         for g in sorted(self.gaps, key=lambda g: -g.n_frames)[:10]:
+            where = (" at the start" if g.start_index == 0 else
+                     " at the end" if g.start_index + g.n_frames == self.n_frames else "")
             out.append(f"  {g.marker}: frames {g.start_frame}-{g.end_frame} ({g.n_frames} "
-                       f"frames, t {g.t_start:.6g}..{g.t_end:.6g} s)")
+                       f"frame{'s' if g.n_frames > 1 else ''}, t {g.t_start:.6g}.."
+                       f"{g.t_end:.6g} s){where}")
         if len(self.gaps) > 10:
             out.append(f"  ... {len(self.gaps) - 10} more (gap_table())")
         s = self.settings

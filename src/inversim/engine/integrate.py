@@ -142,7 +142,7 @@ def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
     t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
-    counters, stats, g_prev,
+    counters, stats, g_prev, ignore_before,
 ):
     """Integrate in place from ``t0`` towards ``t_end``.
 
@@ -150,7 +150,9 @@ def integrate(
     steps, rejected, rhs evaluations, projection iterations, rank deficiency of the
     active rows at the last step; ``stats`` (float): largest
     position and velocity residual found before projection.  ``g_prev`` holds the guard values
-    at ``t0`` on entry and at the returned time on exit.
+    at ``t0`` on entry and at the returned time on exit.  Crossings located at or before
+    ``ignore_before`` are the event just handled seen again through round-off (the reset and
+    projection move a guard that sits at zero by ~1e-16) and are ignored.
     """
     n = y.shape[0]
     ns = c_.shape[0]
@@ -251,6 +253,8 @@ def integrate(
                 if crossed(model.guard_direction[g], g_prev[g], g_new[g]):
                     tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
                                     y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp, gtmp)
+                    if t + tl * h <= ignore_before:
+                        continue
                     if tr < theta_event:
                         theta_event = tr
                         event_g = g

@@ -25,8 +25,8 @@ def max_abs(x, m):
 
 
 @njit(cache=True)
-def project(model, data, work, t, q, qd, tol, max_iter):
-    """Project ``q`` then ``qd`` in place.
+def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
+    """Project ``q`` then (if ``velocities``) ``qd`` in place.
 
     Returns ``(position_residual_before, position_residual_after, velocity_residual_before,
     iterations, converged)``.
@@ -58,6 +58,8 @@ def project(model, data, work, t, q, qd, tol, max_iter):
             if it >= 3:
                 converged = after <= tol
                 break
+    if not velocities:
+        return before, after, 0.0, it, converged
     build_schur(model, work, m)
     jac_times(work, m, qd, work.rhs)
     for i in range(m):

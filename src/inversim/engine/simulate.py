@@ -159,7 +159,7 @@ def simulate(
     ng = model.guard_kind.shape[0]
     g_prev = np.zeros(max(ng, 1))
     events: list[Event] = []
-    impact_losses: list[tuple[float, float]] = []
+    impact_losses: list[list] = []  # [time, energy lost, first output index after it]
     scale = _force_scale(compiled)
     driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance)
 
@@ -172,20 +172,25 @@ def simulate(
     eval_pos = 0
     segments = [(0, data.active.copy())]  # (first output index, mode from there on)
     guard_values(model, data, work, t, y, g_prev)
+    accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
     counters[4] = work.rank[1]
+    if counters[4] > 0:
+        events.append(driver.rank_event(t, y, int(counters[4])))
     stops = [tb for tb, _ in compiled.time_breakpoints if t_start < tb < t_end] + [t_end]
     stop_i = 0
     h = step if step is not None else 0.0
     status, message = "success", f"reached t_end = {t_end} s"
     n_events = 0
+    ignore_before = -math.inf
     while True:
         target = stops[stop_i]
         code, t, h_next, g_hit, eval_pos, rec_pos = integrate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
             t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
             t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
-            g_prev,
+            g_prev, ignore_before,
         )
+        ignore_before = -math.inf
         if adaptive:
             h = h_next
         if code == STATUS_RECORD_FULL:
@@ -216,8 +221,13 @@ def simulate(
                 rec_pos += 1
                 out_index = rec_pos - 1
             segments.append((out_index, data.active.copy()))
+            for entry in impact_losses:
+                if entry[2] is None:
+                    entry[2] = out_index
             guard_values(model, data, work, t, y, g_prev)
+            _arm_open_gaps(model, data, g_prev)
             counters[4] = work.rank[1]
+            ignore_before = t + 1e-12 * max(1.0, abs(t))
             if terminal:
                 status = "terminated"
                 message = f"terminal event {compiled.guards[g_hit].name!r} at t = {t:.9g} s"
@@ -262,9 +272,10 @@ class _Driver:
         qd = y[self.nq:2 * self.nq]
         return 0.5 * float(np.dot(self.model.mass, qd * qd))
 
-    def project(self, t, y):
+    def project(self, t, y, velocities=True):
         nq = self.nq
-        project(self.model, self.data, self.work, t, y[:nq], y[nq:2 * nq], self.tol, 20)
+        project(self.model, self.data, self.work, t, y[:nq], y[nq:2 * nq], self.tol, 20,
+                velocities)
 
     def release(self, c: int, t: float, reason: str, value: float) -> None:
         d = self.data
@@ -284,11 +295,11 @@ class _Driver:
         t_before = self.kinetic(y)
         mask = np.zeros(self.model.con_kind.shape[0], dtype=np.int64)
         mask[c] = 1
-        self.project(t, y)
+        self.project(t, y, velocities=False)  # the impact law sets the velocities
         impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask,
                self.model.con_restitution)
         loss = t_before - self.kinetic(y)
-        self.impact_losses.append((t, loss))
+        self.impact_losses.append([t, loss, None])  # output index filled in by the loop
         e = float(self.model.con_restitution[c])
         name = self.c.constraint_names[c]
         self.events.append(Event(t, name, "closed", {"energy_lost": loss, "restitution": e}))
@@ -360,9 +371,20 @@ class _Driver:
         J, _, _, row_con = _rows(self.c, self.data, self.work, t, y[:nq], y[nq:2 * nq])
         names = dependent_constraints(self.c, J, row_con, tol=1e-4)
         what = "singular" if deficiency > 0 else "regular again"
+        if names == [] and deficiency == 0:
+            names = []
         return Event(t, ", ".join(names) if names else "constraints", "rank_change",
                      {"rank_deficiency": deficiency, "configuration": what,
                       "elements": names})
+
+
+def _arm_open_gaps(model, data, g_prev) -> None:
+    """A gap that was just released or bounced sits at zero, on either side by round-off;
+    count it as open so that its next closing (possibly within the next step) is seen."""
+    for g in range(model.guard_kind.shape[0]):
+        if model.guard_kind[g] == GUARD_UNILATERAL and not data.active[model.guard_index[g]]:
+            if abs(g_prev[g]) < 1e-9:
+                g_prev[g] = 1e-300
 
 
 def _force_scale(compiled) -> float:
@@ -403,8 +425,8 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
         ys[sl] = ys_seg
         active[sl] = mode.astype(bool)
     loss = np.zeros(n)
-    for t_imp, e in impact_losses:
-        loss[ts >= t_imp - 1e-15] += e
+    for _, e, index in impact_losses:
+        loss[(index if index is not None else 0):] += e
     q = ys[:, :nq]
     qd = ys[:, nq:2 * nq]
     energy_d = {

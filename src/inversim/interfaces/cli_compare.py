@@ -4,7 +4,8 @@
 
     inversim compare RUN_DIR measured.csv --map hip=hip --map centre=body_centre \\
         [--layout auto] [--frame-rate 400] [--calibrate-length a,b,0.1m] \\
-        [--pixel-to-metre 0.001] [--origin-marker m] [--offset search|0.05] --out DIR
+        [--pixel-to-metre 0.001] [--origin-marker m] [--gravity a,b]
+        [--offset search|0.05] [--search 0.5] [--angle a,b[,body]] --out DIR
 
 Reads ``RUN_DIR/timeseries.parquet`` (or a .parquet/.csv file given directly), reads and
 calibrates the measured file, checks its quality, aligns and compares, then writes to
@@ -23,7 +24,7 @@ import json
 import math
 import os
 import sys
-import tempfile
+import uuid
 from pathlib import Path
 
 import pandas as pd
@@ -58,19 +59,26 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--unit", metavar="UNIT", help="unit of the file: px (default), m, mm, cm")
     g.add_argument("--likelihood", type=float, default=0.6, metavar="P",
                    help="DeepLabCut likelihood threshold (default 0.6)")
+    g.add_argument("--rigid", dest="rigid", action="append", default=[], metavar="A,B",
+                   help="markers on one rigid body: report their distance statistics (repeat)")
     g = p.add_argument_group("calibration (pixel data)")
     g.add_argument("--calibrate-length", metavar="A,B,LENGTH",
                    help="markers A and B are LENGTH apart (e.g. pivot,joint,0.1m)")
     g.add_argument("--pixel-to-metre", metavar="S", help="metres per pixel (e.g. 0.001 or 1mm)")
     g.add_argument("--origin-marker", metavar="M", help="world origin at the median of M")
-    g.add_argument("--x-direction", metavar="A,B", help="rotate so A->B is world +x")
+    g.add_argument("--x-direction", metavar="A,B|U,V",
+                   help="rotate so marker A->B (or the image vector U,V) is world +x")
+    g.add_argument("--gravity", metavar="A,B|U,V",
+                   help="rotate so marker A->B (or the image vector U,V) is world -y; "
+                        "write --gravity=U,V if U is negative")
     g.add_argument("--flip-y", action=argparse.BooleanOptionalAction, default=None,
                    help="flip the image y axis (default: yes for pixel data with y down)")
     g = p.add_argument_group("comparison")
     g.add_argument("--offset", default="0", metavar="search|SECONDS",
                    help="time offset added to the measured clock, or 'search' (default 0)")
-    g.add_argument("--search", default="-1,1", metavar="LO,HI",
-                   help="offset search interval in s (default -1,1)")
+    g.add_argument("--search", default="1", metavar="HALF|LO,HI",
+                   help="offset search interval in s: HALF for -HALF..HALF (default 1), or "
+                        "--search=LO,HI")
     g.add_argument("--angle", dest="angles", action="append", default=[],
                    metavar="A,B[,SIM_ANGLE]", help="compare the angle of segment A->B (repeat)")
     g.add_argument("--time-range", metavar="T0,T1", help="only measured samples in T0..T1 s")
@@ -78,7 +86,9 @@ def _add_arguments(p: argparse.ArgumentParser) -> None:
                    help="report the prediction horizon: first time the error exceeds LENGTH")
     g.add_argument("--segment", dest="segments", action="append", default=[],
                    metavar="A,B,...", help="markers to join in configuration plots (repeat)")
-    g.add_argument("--every", type=int, default=20, help="frames between plot symbols")
+    g.add_argument("--every", type=int, default=None,
+                   help="frames between plot symbols (default: about 50 per curve)")
+    g.add_argument("--dpi", type=int, default=150, help="figure resolution (default 150)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -111,14 +121,14 @@ def _pair_list(text: str, n: int | tuple[int, ...], what: str) -> list[str]:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+        with open(tmp, "x", encoding="utf-8") as fh:
             fh.write(text)
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp.exists():
+            tmp.unlink()
 
 
 def _read_sim(run_dir: str) -> pd.DataFrame:
@@ -164,11 +174,17 @@ def _run(args) -> int:
                          likelihood_threshold=args.likelihood)
     print(f"measured: {tracks!r}\n  layout {tracks.source['layout']} "
           f"({tracks.source['detected']}), time from {tracks.source['time']}")
-    quality = assess(tracks)
+    rigid = [tuple(_pair_list(r, 2, "--rigid")) for r in args.rigid]
+    quality = assess(tracks, rigid_pairs=rigid or None)
 
     opts = {"flip_y": args.flip_y, "origin_marker": args.origin_marker}
-    if args.x_direction:
-        opts["x_direction"] = tuple(_pair_list(args.x_direction, 2, "--x-direction"))
+    for key, text in (("x_direction", args.x_direction), ("gravity", args.gravity)):
+        if text:
+            parts = _pair_list(text, 2, "--" + key.replace("_", "-"))
+            try:
+                opts[key] = (float(parts[0]), float(parts[1]))
+            except ValueError:
+                opts[key] = tuple(parts)
     cal = None
     if args.calibrate_length and args.pixel_to_metre:
         raise CompareError("give --calibrate-length or --pixel-to-metre, not both")
@@ -180,14 +196,18 @@ def _run(args) -> int:
     elif tracks.unit == "px":
         raise CompareError("the measured data are in pixels: give --calibrate-length A,B,LENGTH "
                            "or --pixel-to-metre S (or --unit m if they are metres)")
-    elif args.origin_marker or args.x_direction:
+    elif args.origin_marker or args.x_direction or args.gravity:
         cal = Calibration.from_scale(1.0, tracks, **opts)
     world = cal.apply(tracks) if cal is not None else tracks
     if cal is not None:
         print(str(cal))
 
-    search = tuple(float(parse_quantity(s, "s", name="--search"))
-                   for s in _pair_list(args.search, 2, "--search"))
+    if "," in args.search:
+        search = tuple(parse_quantity(s, "s", name="--search")
+                       for s in _pair_list(args.search, 2, "--search"))
+    else:
+        half = abs(parse_quantity(args.search, "s", name="--search"))
+        search = (-half, half)
     offset = args.offset.strip()
     offset = "search" if offset.lower() == "search" else parse_quantity(offset, "s",
                                                                          name="--offset")
@@ -231,18 +251,17 @@ def _run(args) -> int:
         summary["prediction_horizon"] = {"threshold_m": threshold,
                                          "horizon_s": {k: v for k, v in horizons.items()}}
     _atomic_write(out / "summary.json", json.dumps(_clean(summary), indent=2) + "\n")
-    figs = [vplots.plot_trajectories(res, every=args.every, path=out / "trajectories.png"),
-            vplots.plot_errors(res, threshold=threshold, path=out / "errors.png")]
+    dpi = args.dpi
+    vplots.plot_trajectories(res, every=args.every, path=out / "trajectories.png", dpi=dpi)
+    vplots.plot_errors(res, threshold=threshold, path=out / "errors.png", dpi=dpi)
     if orientations:
-        figs.append(vplots.plot_orientation(res, path=out / "orientation.png"))
+        vplots.plot_orientation(res, path=out / "orientation.png", dpi=dpi)
     if res.alignment is not None:
-        figs.append(vplots.plot_alignment(res.alignment, unit="m",
-                                          path=out / "alignment.png"))
+        vplots.plot_alignment(res.alignment, unit="m", path=out / "alignment.png", dpi=dpi)
     if args.segments:
         segs = [[s.strip() for s in seg.split(",")] for seg in args.segments]
-        figs.append(vplots.plot_configurations(res, segments=segs,
-                                               path=out / "configurations.png"))
-    del figs
+        vplots.plot_configurations(res, segments=segs, path=out / "configurations.png",
+                                   dpi=dpi)
 
     print(str(quality))
     print(str(res))

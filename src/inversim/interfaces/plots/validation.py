@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
+import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -54,14 +54,15 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
     """Save ``fig`` atomically (format from the suffix: png, pdf, svg, ...); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
+    # a unique name in the same directory (so the rename is atomic), created with the
+    # ordinary permissions (mkstemp would make it private)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
     try:
         fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
         os.replace(tmp, path)
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        if tmp.exists():
+            tmp.unlink()
     return path
 
 
@@ -109,7 +110,7 @@ def plot_trajectories(
     mapping: Mapping[str, str] | None = None,
     offset: float = 0.0,
     *,
-    every: int = 20,
+    every: int | None = None,
     markers: Sequence[str] | None = None,
     title: str | None = None,
     ax=None,
@@ -132,8 +133,8 @@ def plot_trajectories(
         Measured marker -> simulated point (default: markers with the same name).
     offset : float
         s added to the measured clock.
-    every : int
-        Frames between symbols.
+    every : int, optional
+        Frames between symbols (default: about 50 symbols per curve).
     markers : sequence of str, optional
         Measured markers to draw (default: the mapped ones, or all).
     """
@@ -149,7 +150,7 @@ def plot_trajectories(
         ax = axes[0, 0]
     else:
         fig = ax.figure
-    step = max(int(every), 1)
+    step = max(int(every), 1) if every is not None else max(meas.n_frames // 50, 1)
     for i, m in enumerate(names):
         c = _COLORS[i % len(_COLORS)]
         xy = meas[m] * k
@@ -269,7 +270,8 @@ def plot_configurations(
     simulated : DataFrame or MarkerTracks, optional
     segments : sequence of marker sequences
         Measured marker names joined in order, e.g. ``[["pivot", "joint", "tip"]]``;
-        simulated points via ``mapping``.
+        simulated points via ``mapping`` (unmapped markers are left out of the simulated
+        chain).
     times : sequence of float, optional
         Measured-clock instants (default: five evenly spread); the nearest measured frame
         is drawn, and the simulation at that time ``+ offset``.
@@ -293,10 +295,13 @@ def plot_configurations(
         for seg in segments:
             pts = np.array([meas[m][i] for m in seg]) * k
             ax.plot(pts[:, 0], pts[:, 1], "-o", color=c, lw=2.0, ms=4)
-            if sim is not None and all(m in mapping for m in seg):
-                sp = np.array([_sim_at(sim, mapping[m], [meas.times[i] + offset])[0]
-                               for m in seg]) * k
-                ax.plot(sp[:, 0], sp[:, 1], "--s", color=c, lw=1.4, ms=3.5, mfc="white")
+            if sim is None:
+                continue
+            # simulated: the same chain through the mapped markers (links between two
+            # mapped neighbours only)
+            sp = np.array([_sim_at(sim, mapping[m], [meas.times[i] + offset])[0]
+                           if m in mapping else [np.nan, np.nan] for m in seg]) * k
+            ax.plot(sp[:, 0], sp[:, 1], "--s", color=c, lw=1.4, ms=3.5, mfc="white")
         ax.annotate(f"{meas.times[i]:.3g} s", pts[-1], textcoords="offset points",
                     xytext=(4, 4), fontsize=7, color=c)
     handles = [Line2D([], [], color="0.3", ls="-", marker="o", label="measured")]

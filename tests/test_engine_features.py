@@ -1,0 +1,254 @@
+"""Engine behaviour: bad input, assembly, redundancy and singular poses, unilateral
+constraints with impacts, applied loads, exports.  Expected values are analytic."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from inversim.engine import (
+    AssemblyError,
+    CompositePath,
+    Line,
+    ModelError,
+    SimulationError,
+    System,
+    Tabulated,
+    assemble,
+    simulate,
+)
+
+G = 9.81
+
+
+def pendulum(length=1.0, mass=1.0, angle=-math.pi / 2):
+    s = System()
+    com = 0.5 * length * np.array([math.cos(angle), math.sin(angle)])
+    bar = s.add_body("bar", mass, mass * length**2 / 12, tuple(com), angle,
+                     markers={"top": (-length / 2, 0.0), "tip": (length / 2, 0.0)})
+    s.add_revolute("pivot", s.ground, (0.0, 0.0), bar, "top")
+    return s, bar
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.mark.parametrize("mass,inertia,what", [(0.0, 1.0, "mass"), (-1.0, 1.0, "mass"),
+                                               (1.0, 0.0, "inertia"), (1.0, -2.0, "inertia")])
+def test_non_positive_mass_or_inertia(mass, inertia, what):
+    s = System()
+    with pytest.raises(ModelError, match=rf"body 'link': {what} = .*must be > 0"):
+        s.add_body("link", mass=mass, inertia=inertia)
+
+
+def test_joint_naming_a_missing_body():
+    s = System()
+    s.add_body("crank", 1.0, 0.1)
+    with pytest.raises(ModelError, match=r"knee: no body named 'thigh'; bodies: ground, crank"):
+        s.add_revolute("knee", "crank", (0, 0), "thigh", (0, 0))
+
+
+def test_missing_marker_names_the_element_and_the_markers():
+    s = System()
+    s.add_body("crank", 1.0, 0.1, markers={"pin": (0.1, 0)})
+    with pytest.raises(ModelError, match=r"hinge: body 'crank' has no marker 'tip'.*pin"):
+        s.add_revolute("hinge", "ground", (0, 0), "crank", "tip")
+
+
+def test_point_far_from_its_curve():
+    s = System()
+    b = s.add_body("roller", 1.0, 0.1, position=(0.0, 0.2))
+    track = Line((-1.0, 0.0), (1.0, 0.0))
+    with pytest.raises(ModelError, match=r"on_track: point .* of body 'roller' starts 200 mm"):
+        s.add_point_on_curve("on_track", b, (0.0, 0.0), track)
+
+
+def test_over_constrained_model_is_named():
+    s, bar = pendulum()
+    # a second hinge of the same bar to ground half a metre away: impossible with a 1 m bar
+    # hanging from the first, unless the bar jumps; the assembly must say which ones conflict
+    s.add_revolute("second_pivot", s.ground, (0.7, 0.0), bar, "tip")
+    with pytest.raises(AssemblyError, match=r"pivot|second_pivot"):
+        simulate(s, 1.0)
+
+
+def test_duplicate_names_and_bad_settings():
+    s, bar = pendulum()
+    with pytest.raises(ModelError, match="already used"):
+        s.add_revolute("pivot", s.ground, (0, 0), bar, "top")
+    with pytest.raises(SimulationError, match=r"t_end = -1.0 s must be"):
+        simulate(s, -1.0)
+    with pytest.raises(SimulationError, match=r"method = 'euler'; valid: dopri5, rk4"):
+        simulate(s, 1.0, method="euler")
+    with pytest.raises(SimulationError, match=r"rtol = 0"):
+        simulate(s, 1.0, rtol=0)
+    with pytest.raises(ModelError, match=r"restitution = 1.5"):
+        s.add_joint_limit("stop", s.ground, bar, lower=-2.0, restitution=1.5)
+
+
+# ------------------------------------------------------------------ assembly
+def test_assembly_moves_rough_coordinates_and_reports():
+    s, bar = pendulum(angle=-math.pi / 2)
+    bar.position = (0.01, -0.49)  # 14 mm off
+    bar.velocity = (0.3, 0.2)
+    compiled = s.compile()
+    q, qd, report = assemble(compiled)
+    top = compiled.system.bodies[0]
+    assert np.linalg.norm(top.to_world("top", q)) < 1e-12
+    # velocity of the pivot point is zero after assembly
+    w = qd[2]
+    r = np.array([math.cos(q[2]), math.sin(q[2])]) * -0.5
+    assert abs(qd[0] - w * r[1]) < 1e-12 and abs(qd[1] + w * r[0]) < 1e-12
+    assert report.residual <= 1e-12
+    assert np.abs(report.moved).max() < 0.02
+    assert "bar.x" in str(report)
+    frame = report.to_frame()
+    assert list(frame.columns)[:4] == ["coordinate", "given", "assembled", "moved"]
+
+
+def test_fixed_coordinates_stay():
+    s, bar = pendulum(angle=-math.pi / 2 + 0.3)
+    bar.position = (0.0, -0.5)
+    q, _, report = assemble(s.compile(), fixed=["bar.theta"])
+    assert abs(q[2] - bar.angle) < 1e-5
+
+
+# --------------------------------------------------------- redundancy, singularity
+def test_redundant_hinges_share_the_load_min_norm():
+    s, bar = pendulum(angle=-math.pi / 2 + 0.5)
+    s.add_revolute("pivot_copy", s.ground, (0.0, 0.0), bar, "top")
+    result = simulate(s, 1.0, rtol=1e-10, atol=1e-12)
+    assert result.status == "success", result.message
+    assert set(result.assembly.redundant) == {"pivot", "pivot_copy"}
+    a = result.reaction("pivot")[["fx", "fy"]].to_numpy()
+    b = result.reaction("pivot_copy")[["fx", "fy"]].to_numpy()
+    assert np.allclose(a, b, atol=1e-9)  # minimum norm: equal halves
+    single = simulate(pendulum(angle=-math.pi / 2 + 0.5)[0], 1.0, rtol=1e-10, atol=1e-12,
+                      t_eval=result.t)
+    assert np.allclose(a + b, single.reaction("pivot")[["fx", "fy"]].to_numpy(), atol=1e-8)
+
+
+def test_stretched_leg_is_singular_and_reported():
+    """Two bars hinged in a line whose far end must stay on a horizontal line at full reach:
+    the leg is stretched straight, a singular pose (the guide's row is a combination of the
+    others to first order).  The run must integrate with minimum-norm multipliers, report
+    the rank loss naming the elements, and never raise a linear-algebra error."""
+    s = System()
+    thigh = s.add_body("thigh", 1.0, 1 / 12, (0.0, -0.5), -math.pi / 2,
+                       markers={"hip": (-0.5, 0), "knee": (0.5, 0)})
+    shank = s.add_body("shank", 1.0, 1 / 12, (0.0, -1.5), -math.pi / 2,
+                       markers={"knee": (-0.5, 0), "foot": (0.5, 0)})
+    s.add_revolute("hip", s.ground, (0.0, 0.0), thigh, "hip")
+    s.add_revolute("knee", thigh, "knee", shank, "knee")
+    s.add_point_on_curve("foot_guide", shank, "foot", Line((-1.0, -2.0), (1.0, -2.0)))
+    result = simulate(s, 0.5, rtol=1e-9, atol=1e-11)
+    assert result.status == "success", result.message
+    assert "foot_guide" in result.assembly.redundant
+    singular = [e for e in result.events if e.kind == "rank_change"]
+    assert singular and singular[0].detail["configuration"] == "singular"
+    assert "foot_guide" in singular[0].detail["elements"]
+    assert np.isfinite(result.multipliers).all()
+    # it hangs still: gravity is carried through the straight leg
+    assert np.abs(result.q[-1] - result.q[0]).max() < 1e-9
+    # statically indeterminate: hip and guide share the weight (minimum-norm split)
+    hip = result.reaction("hip")["fy"].to_numpy()
+    guide = result.reaction("foot_guide")["fy"].to_numpy()
+    assert np.allclose(hip + guide, 2 * G, atol=1e-9)
+
+
+# ------------------------------------------------------------- unilateral, impacts
+def test_joint_limit_plastic_impact_and_static_torque():
+    length, mass = 0.8, 2.0
+    s, bar = pendulum(length, mass, angle=0.0)  # horizontal, released at rest
+    stop = -math.pi / 4
+    s.add_joint_limit("stop", s.ground, bar, lower=stop)
+    result = simulate(s, 2.0, rtol=1e-11, atol=1e-13)
+    assert result.status == "success", result.message
+    closed = [e for e in result.events if e.kind == "closed"]
+    assert len(closed) == 1 and closed[0].element == "stop.lower"
+    inertia_pivot = mass * length**2 / 3
+    drop = mass * G * length / 2 * math.sin(-stop)
+    assert abs(closed[0].detail["energy_lost"] - drop) < 1e-8  # all kinetic energy lost
+    after = result.t > closed[0].time + 1e-6
+    assert np.abs(result.qd[after, 2]).max() < 1e-9
+    torque = result.multiplier("stop.lower")[after, 0]
+    expected = mass * G * length / 2 * math.cos(stop)  # holds the bar against gravity
+    assert np.allclose(torque, expected, rtol=1e-9)
+    eb = result.energy_balance()
+    assert np.abs(eb["error"]).max() < 1e-8 * drop
+    assert inertia_pivot > 0
+
+
+def test_bouncing_ball_restitution():
+    height, e = 0.3, 0.6
+    s = System()
+    ball = s.add_body("ball", 0.1, 1e-5, (0.0, height))
+    s.add_point_on_curve("floor", ball, (0.0, 0.0), Line((-1.0, 0.0), (1.0, 0.0)),
+                         unilateral=True, initially_active=False, restitution=e,
+                         max_distance=1.0)
+    result = simulate(s, 0.8, rtol=1e-12, atol=1e-14)
+    assert result.status == "success", result.message
+    hits = [ev.time for ev in result.events if ev.kind == "closed"]
+    t1 = math.sqrt(2 * height / G)
+    v1 = G * t1
+    assert abs(hits[0] - t1) < 1e-9
+    assert abs(hits[1] - (t1 + 2 * e * v1 / G)) < 1e-9
+    lost = [ev.detail["energy_lost"] for ev in result.events if ev.kind == "closed"]
+    assert abs(lost[0] - 0.5 * 0.1 * v1**2 * (1 - e**2)) < 1e-9
+
+
+# ---------------------------------------------------------------- loads, paths
+def test_tabulated_applied_force_on_free_body():
+    s = System(gravity=(0.0, 0.0))
+    body = s.add_body("sled", 2.0, 0.1)
+    times = np.array([0.0, 0.5, 1.0])
+    force = Tabulated(times, np.array([0.0, 4.0, 0.0]), kind="linear")
+    s.add_applied_load("push", body, force=(force, None))
+    result = simulate(s, 1.0, t_eval=[1.0], rtol=1e-12, atol=1e-14)
+    # impulse = area of the triangle = 2 N s -> v = 1 m/s; x = integral of v
+    assert abs(result.qd[-1, 0] - 1.0) < 1e-10
+    assert abs(result.q[-1, 0] - 0.5) < 1e-10  # symmetric triangle: x(1) = v(1)/2
+    eb = result.energy_balance()
+    assert abs(eb["work_applied"].iloc[-1] - 0.5 * 2.0 * 1.0**2) < 1e-10
+
+
+def test_driven_point_along_composite_path_stops_on_joins():
+    from inversim.engine import CircularArc
+
+    path = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
+                          CircularArc((0.0, 0.0), 0.1, math.pi / 2, -math.pi),
+                          Line((0.0, -0.1), (-0.2, -0.1))])
+    s = System()
+    cart = s.add_body("cart", 1.0, 0.01, (-0.2, 0.1), velocity=(0.5, 0.0))
+    s.add_driven_point("chain", cart, (0.0, 0.0), path, speed=0.5)
+    compiled = s.compile()
+    joins = [t for t, _ in compiled.time_breakpoints]
+    assert np.allclose(joins, [0.4, 0.4 + math.pi * 0.1 / 0.5])
+    result = simulate(compiled, 1.2, rtol=1e-10, atol=1e-12)
+    x, y = result.coordinate("cart.x"), result.coordinate("cart.y")
+    s_of_t = 0.5 * result.t
+    expected = path.position(s_of_t)
+    assert np.abs(np.column_stack([x, y]) - expected).max() < 1e-10
+    drive = result.driver("chain")
+    on_arc = (result.t > 0.41) & (result.t < joins[1] - 0.01)
+    # centripetal force m v^2 / r on the arc, no tangential force at constant speed
+    force = np.hypot(drive["force_x"], drive["force_y"] - 9.81 * 1.0 * 0)
+    assert np.allclose(force[on_arc] - 0.0, np.hypot(
+        -(0.5**2 / 0.1) * expected[on_arc, 0] / 0.1,
+        -(0.5**2 / 0.1) * expected[on_arc, 1] / 0.1 + 9.81), rtol=1e-8)
+
+
+def test_result_tables_and_atomic_export(tmp_path):
+    s, _ = pendulum(angle=-math.pi / 2 + 1.0)
+    result = simulate(s, 0.5, t_eval=np.linspace(0, 0.5, 11))
+    frame = result.to_frame()
+    assert {"t", "bar.x", "bar.theta_rate", "lambda:pivot.x", "residual:pivot.y",
+            "energy:kinetic"} <= set(frame.columns)
+    p = result.to_parquet(tmp_path / "run" / "series.parquet")
+    c = result.to_csv(tmp_path / "run" / "series.csv")
+    assert pd.read_parquet(p).shape == frame.shape
+    assert pd.read_csv(c).shape == frame.shape
+    assert not [f for f in (tmp_path / "run").iterdir() if f.name.startswith(".")]
+    assert result.counters["steps"] > 0 and result.counters["rhs_evaluations"] > 0
+    assert "status='success'" in repr(result)
