@@ -65,10 +65,13 @@ ChunkRows = list[dict[str, Any]]
 #: Start method of the local worker pool.
 DEFAULT_START_METHOD = "spawn"
 
-# Chunk-size policy (see auto_chunk_size).  Measured on this code (2 cores, busy-loop toy
-# evaluator, medians): the per-task cost of the process pool plus writing one chunk file is
-# about 2-4 ms, so chunks of >= 16 runs keep it below ~0.25 ms per run; chunks of at most
-# 256 runs keep the progress bar alive and lose little work on Ctrl-C.
+# Chunk-size policy (see auto_chunk_size).  Measured on this code (2 cores, toy evaluators,
+# medians of time.perf_counter): the in-worker wrapper costs ~3 us per run; each chunk costs
+# ~0.1 ms of pool round trip plus ~0.6-0.7 ms in the parent (building the chunk table and
+# writing its parquet file atomically), so chunks of >= 16 runs keep the total overhead near
+# 0.05 ms per run (1 % of a 5 ms run), and chunks of <= 256 runs keep the progress bar alive
+# and lose little work on Ctrl-C.  5 ms busy-loop runs on 2 workers: ~340 runs/s end to end
+# (1200 runs, including ~0.4 s of pool start-up).
 _MIN_CHUNK = {"local": 16, "dask": 32}
 _MAX_CHUNK = 256
 _TASKS_PER_WORKER = 8
@@ -77,7 +80,7 @@ _WORKER_EVALUATOR: Any = None
 
 
 def resolve_workers(workers: int | None) -> int:
-    """Number of local worker processes: ``os.cpu_count()`` for ``None``; checks ``workers >= 1``."""
+    """Number of local worker processes: ``os.cpu_count()`` for ``None``; checks >= 1."""
     if workers is None:
         return max(1, os.cpu_count() or 1)
     if isinstance(workers, bool) or not isinstance(workers, int | np.integer):
@@ -368,14 +371,18 @@ def _run_dask(
     try:
         from distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - dask[distributed] is a dependency
-        raise RuntimeError("scheduler= needs dask.distributed: pip install 'dask[distributed]'") from exc
+        raise RuntimeError(
+            "scheduler= needs dask.distributed: pip install 'dask[distributed]'"
+        ) from exc
 
     own = False
     if isinstance(scheduler, str):
         try:
             client = Client(scheduler, timeout=30, set_as_default=False)
         except OSError as exc:
-            raise RuntimeError(f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from exc
+            raise RuntimeError(
+                f"cannot connect to the Dask scheduler at {scheduler!r}: {exc}"
+            ) from exc
         own = True
     elif hasattr(scheduler, "map") and hasattr(scheduler, "scatter"):
         client = scheduler
@@ -392,7 +399,7 @@ def _run_dask(
             evaluate_chunk, [pairs for _, pairs in chunks], evaluator=ev_future, pure=False
         )
         index_of = {f.key: index for f, (index, _) in zip(futures, chunks, strict=True)}
-        for fut in as_completed(futures):
+        for fut in as_completed(futures, loop=client.loop):
             rows = fut.result()
             deliver(index_of[fut.key], rows)
             fut.release()

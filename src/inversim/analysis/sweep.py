@@ -127,9 +127,7 @@ class Distribution:
             raise ValueError(f"{type(self).__name__}: truncation lower {lo} must be < upper {hi}")
         a, b = self._cdf_bounds()
         if not b > a:
-            raise ValueError(
-                f"{self!r}: the truncation interval has zero probability; widen it"
-            )
+            raise ValueError(f"{self!r}: the truncation interval has zero probability; widen it")
 
     def _cdf_bounds(self) -> tuple[float, float]:
         d = self._frozen()
@@ -646,7 +644,9 @@ def parse_vary(text: str, evaluator: Evaluator) -> tuple[str, np.ndarray | Distr
         if count < 1:
             raise ValueError(f"{name}: the number of points must be >= 1, got {count}")
         if a == b and count > 1:
-            raise ValueError(f"{name}: empty range {spec!r} (start equals stop) with {count} points")
+            raise ValueError(
+                f"{name}: empty range {spec!r} (start equals stop) with {count} points"
+            )
         if count == 1 and a != b:
             raise ValueError(
                 f"{name}: one point cannot span {spec!r}; use COUNT >= 2 or a single value"
@@ -953,6 +953,8 @@ class SweepResult:
         SHA-256 of the sweep's arguments (as in ``manifest.json``).
     units : dict
         SI units of parameters/metrics advertised by the evaluator (may be empty).
+    manifest : dict
+        The sweep's manifest (specification, base, evaluator fingerprint, hash, status).
     """
 
     table: pd.DataFrame
@@ -963,6 +965,7 @@ class SweepResult:
     out_dir: Path | None = None
     digest: str = ""
     units: dict[str, str] = field(default_factory=dict)
+    manifest: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def n_runs(self) -> int:
@@ -1004,9 +1007,7 @@ class SweepResult:
         if isinstance(self.spec, Grid):
             dims = tuple(self.spec.axes)
             shape = self.spec.shape
-            coords = {
-                n: (n, self.spec.axes[n], self._attrs(n)) for n in dims
-            }
+            coords = {n: (n, self.spec.axes[n], self._attrs(n)) for n in dims}
         else:
             dims = ("run_id",)
             shape = (len(t),)
@@ -1043,7 +1044,8 @@ class SweepResult:
         return {"units": unit} if unit else {}
 
     def save(self, out_dir: str | os.PathLike) -> Path:
-        """Write ``results.parquet``, ``results.csv`` (and ``results.nc`` for grids) atomically.
+        """Write ``results.parquet``, ``results.csv`` (and ``results.nc`` for grids) and
+        ``manifest.json`` atomically, so that :func:`load_sweep` can read the directory.
 
         Returns
         -------
@@ -1058,6 +1060,8 @@ class SweepResult:
         if isinstance(self.spec, Grid):
             ds = self.to_xarray()
             atomic_write(out / "results.nc", lambda p: ds.to_netcdf(p, engine="scipy"))
+        if self.manifest:  # last: a "complete" manifest implies complete results
+            _write_json(out / "manifest.json", self.manifest)
         return out
 
     def summary(self, max_errors: int = 3) -> str:
@@ -1066,10 +1070,14 @@ class SweepResult:
         if isinstance(self.spec, Grid):
             what = "grid " + " x ".join(f"{k}[{v.size}]" for k, v in self.spec.axes.items())
         elif isinstance(self.spec, Sample):
-            what = f"{self.spec.method} sample of {', '.join(self.spec.names)} (seed {self.spec.seed})"
+            what = (
+                f"{self.spec.method} sample of {', '.join(self.spec.names)} (seed {self.spec.seed})"
+            )
         else:
             what = f"list over {', '.join(self.spec.names) or 'the base design'}"
-        lines = [f"{self.n_runs} runs ({what}): {self.n_runs - self.n_failed} ok, {self.n_failed} failed"]
+        lines = [
+            f"{self.n_runs} runs ({what}): {self.n_runs - self.n_failed} ok, {self.n_failed} failed"
+        ]
         for _, row in self.failed.head(max_errors).iterrows():
             where = ", ".join(f"{p}={row[p]:.6g}" for p in self.parameters)
             lines.append(f"  run {row['run_id']} ({where}): {row['error']}")
@@ -1083,9 +1091,8 @@ class SweepResult:
             for m in nm:
                 v = ok[m].astype(float)
                 unit = self.units.get(m, "")
-                lines.append(
-                    f"  {m:<{width}}  {v.min():>11.5g} {v.median():>11.5g} {v.max():>11.5g} {unit}".rstrip()
-                )
+                stats = f"{v.min():>11.5g} {v.median():>11.5g} {v.max():>11.5g}"
+                lines.append(f"  {m:<{width}}  {stats} {unit}".rstrip())
         for m in self.metrics:
             if m not in nm and len(ok):
                 counts = ok[m].astype(object).value_counts(dropna=False)
@@ -1201,7 +1208,9 @@ def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
     return "different " + ", ".join(diffs) if diffs else "different manifest hash"
 
 
-def _check_overrides(evaluator: Evaluator, values: Mapping[str, Any], what: str) -> dict[str, float]:
+def _check_overrides(
+    evaluator: Evaluator, values: Mapping[str, Any], what: str
+) -> dict[str, float]:
     out = {}
     for name, value in values.items():
         check_parameter(evaluator, name)
@@ -1275,7 +1284,9 @@ def run_sweep(
     for name in spec.names:
         check_parameter(evaluator, name)
     if chunk_size is not None and (
-        isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer) or chunk_size < 1
+        isinstance(chunk_size, bool)
+        or not isinstance(chunk_size, int | np.integer)
+        or chunk_size < 1
     ):
         raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size!r}")
     spec_rows = spec.rows()
@@ -1300,17 +1311,18 @@ def run_sweep(
     cs = int(chunk_size) if chunk_size is not None else auto_chunk_size(n, n_workers, backend)
 
     store = _Store(out_dir) if out_dir is not None else None
+    manifest = {
+        "format": MANIFEST_FORMAT,
+        "hash": digest,
+        **content,
+        "parameters": names,
+        "n_runs": n,
+        "chunk_size": cs,
+        "inversim_version": _version(),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "status": "running",
+    }
     if store is not None:
-        manifest = {
-            "format": MANIFEST_FORMAT,
-            "hash": digest,
-            **content,
-            "parameters": names,
-            "n_runs": n,
-            "chunk_size": cs,
-            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-            "status": "running",
-        }
         manifest = store.open(manifest, overwrite)
         cs = int(manifest["chunk_size"])
     n_chunks = math.ceil(n / cs)
@@ -1356,17 +1368,26 @@ def run_sweep(
         digest=digest,
         units=evaluator_units(evaluator),
     )
+    manifest.update(
+        status="complete",
+        metrics=metrics,
+        n_failed=result.n_failed,
+        units=result.units,
+        finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+    )
+    result.manifest = manifest
     if store is not None:
         result.save(store.dir)
-        manifest.update(
-            status="complete",
-            metrics=metrics,
-            n_failed=result.n_failed,
-            units=result.units,
-            finished=_dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-        )
-        _write_json(store.manifest_path, manifest)
     return result
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("inversim")
+    except Exception:  # not installed (e.g. a source checkout on sys.path)
+        return "unknown"
 
 
 def load_sweep(out_dir: str | os.PathLike) -> SweepResult:
@@ -1401,5 +1422,5 @@ def load_sweep(out_dir: str | os.PathLike) -> SweepResult:
         out_dir=out,
         digest=manifest["hash"],
         units=dict(manifest.get("units") or {}),
+        manifest=manifest,
     )
-

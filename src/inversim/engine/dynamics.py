@@ -30,7 +30,7 @@ def assemble_rows(model, data, work, t, q, qd):
             continue
         n = model.con_rows[c]
         constraint_dispatch(
-            model.con_kind[c], model.con_int[c], model.con_float[c], model.blob, q, qd, t,
+            model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, t,
             data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
         )
         for k in range(n):
@@ -43,7 +43,7 @@ def assemble_rows(model, data, work, t, q, qd):
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
     """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
     constraint_dispatch(
-        model.con_kind[c], model.con_int[c], model.con_float[c], model.blob, q, qd, t,
+        model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, t,
         data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
     )
 
@@ -64,7 +64,7 @@ def applied_forces(model, t, q, qd, Q, energy):
         grav -= m * (model.gravity[0] * q[3 * b] + model.gravity[1] * q[3 * b + 1])
     for f in range(model.frc_kind.shape[0]):
         p, d, i = force_dispatch(
-            model.frc_kind[f], model.frc_int[f], model.frc_float[f], model.blob, q, qd, t, Q
+            model.frc_kind[f], f, model.frc_int, model.frc_float, model.blob, q, qd, t, Q
         )
         pot += p
         diss += d

@@ -55,6 +55,10 @@ def guard_values(model, data, work, t, y, out):
         idx = model.guard_index[g]
         if kind == GUARD_UNILATERAL:
             if data.active[idx] == 0:
+                master = model.con_follows[idx]
+                if master >= 0 and data.active[master] == 0:
+                    out[g] = 1.0  # follows a released constraint: cannot close on its own
+                    continue
                 evaluate_constraint(model, data, work, idx, t, q, qd, scratch)
                 out[g] = work.phi[scratch]
         elif kind == GUARD_CURVE_JOIN:

@@ -158,6 +158,7 @@ def integrate(
     ns = c_.shape[0]
     nq = model.mass.shape[0]
     ng = model.guard_kind.shape[0]
+    n_err = 2 * nq
     K = np.zeros((ns, n))
     y_new = np.empty(n)
     y_stage = np.empty(n)
@@ -214,14 +215,16 @@ def integrate(
             if not math.isfinite(y_new[i]):
                 finite = False
         if adaptive:
+            # the error norm covers q and qd; the work integrals are quadratures that ride
+            # along (starting from zero they would otherwise dictate the step at atol)
             err = 0.0
-            for i in range(n):
+            for i in range(n_err):
                 acc = 0.0
                 for s in range(ns):
                     acc += e_[s] * K[s, i]
                 sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
                 err += (h * acc / sc) ** 2
-            err = math.sqrt(err / n) if finite else 1e10
+            err = math.sqrt(err / n_err) if finite else 1e10
             if err > 1.0:
                 factor = max(0.2, safety * err ** exponent)
                 h *= factor

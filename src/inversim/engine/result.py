@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from ..io import write_table
 
 
 @dataclass
@@ -240,25 +240,3 @@ class Result:
 
     def to_csv(self, path) -> Path:
         return write_table(self.to_frame(), path)
-
-
-def write_table(frame, path) -> Path:
-    """Write a DataFrame atomically (temporary file in the same folder, then rename); the
-    format follows the suffix: ``.parquet`` or ``.csv``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    os.close(fd)
-    try:
-        if path.suffix == ".parquet":
-            frame.to_parquet(tmp, index=False)
-        elif path.suffix == ".csv":
-            frame.to_csv(tmp, index=False)
-        else:
-            raise ValueError(f"table path {str(path)!r}: suffix must be .parquet or .csv")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path

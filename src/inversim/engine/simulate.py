@@ -159,7 +159,7 @@ def simulate(
     ng = model.guard_kind.shape[0]
     g_prev = np.zeros(max(ng, 1))
     events: list[Event] = []
-    impact_losses: list[list] = []  # [time, energy lost, first output index after it]
+    impact_losses: list[list] = []  # [time, energy lost, first output after, drive work]
     scale = _force_scale(compiled)
     driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance)
 
@@ -170,7 +170,7 @@ def simulate(
         rec_y[0] = y
     rec_pos = 1 if record_steps else 0
     eval_pos = 0
-    segments = [(0, data.active.copy())]  # (first output index, mode from there on)
+    segments = [(0, data.active.copy(), data.con_state.copy())]  # (first output, mode, warm starts)
     guard_values(model, data, work, t, y, g_prev)
     accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
     counters[4] = work.rank[1]
@@ -220,7 +220,7 @@ def simulate(
                 rec_y[rec_pos] = y
                 rec_pos += 1
                 out_index = rec_pos - 1
-            segments.append((out_index, data.active.copy()))
+            segments.append((out_index, data.active.copy(), data.con_state.copy()))
             for entry in impact_losses:
                 if entry[2] is None:
                     entry[2] = out_index
@@ -296,13 +296,16 @@ class _Driver:
         mask = np.zeros(self.model.con_kind.shape[0], dtype=np.int64)
         mask[c] = 1
         self.project(t, y, velocities=False)  # the impact law sets the velocities
-        impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask,
-               self.model.con_restitution)
-        loss = t_before - self.kinetic(y)
-        self.impact_losses.append([t, loss, None])  # output index filled in by the loop
+        m = impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask,
+                   self.model.con_restitution)
+        # impulses on driven (rheonomic) rows do work: -Lambda . Phi_t
+        drive_work = -float(np.dot(self.work.lam[:m], self.work.phit[:m]))
+        loss = t_before - self.kinetic(y) + drive_work
+        self.impact_losses.append([t, loss, None, drive_work])  # index filled in by the loop
         e = float(self.model.con_restitution[c])
         name = self.c.constraint_names[c]
-        self.events.append(Event(t, name, "closed", {"energy_lost": loss, "restitution": e}))
+        self.events.append(Event(t, name, "closed", {"energy_lost": loss, "restitution": e,
+                                                      "drive_impulse_work": drive_work}))
         if e > 0.0:
             d.active[c] = 0  # it bounces: the gap opens again at once
             self.events.append(Event(t, name, "bounced", {}))
@@ -324,7 +327,9 @@ class _Driver:
             self.project(t, y)
             changed = False
             for c in np.nonzero(model.con_unilateral)[0]:
-                if d.active[c]:
+                # a follower only closes through its own event, never by being found shut
+                # at a restart (its master may have come back with it far past its gap)
+                if d.active[c] or model.con_follows[c] >= 0:
                     continue
                 evaluate_constraint(model, d, self.work, c, t, y[:nq], y[nq:2 * nq], scratch)
                 if self.work.phi[scratch] < -1e-9:
@@ -412,12 +417,12 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
     bounds = [s[0] for s in segments[1:]] + [n]
     from .types import Data
 
-    for (start, mode), end in zip(segments, bounds, strict=True):
+    for (start, mode, warm), end in zip(segments, bounds, strict=True):
         start = min(start, n)
         end = min(max(end, start), n)
         if end <= start:
             continue
-        d = Data(active=mode.copy(), con_state=data.con_state.copy())
+        d = Data(active=mode.copy(), con_state=warm.copy())
         sl = slice(start, end)
         ys_seg = np.ascontiguousarray(ys[sl])
         evaluate_outputs(model, d, work, ts[sl], ys_seg, True, tol, qdd[sl], lam[sl], phit[sl],
@@ -425,13 +430,15 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
         ys[sl] = ys_seg
         active[sl] = mode.astype(bool)
     loss = np.zeros(n)
-    for _, e, index in impact_losses:
+    impulse_work = np.zeros(n)
+    for _, e, index, w in impact_losses:
         loss[(index if index is not None else 0):] += e
+        impulse_work[(index if index is not None else 0):] += w
     q = ys[:, :nq]
     qd = ys[:, nq:2 * nq]
     energy_d = {
         "kinetic": energy[:, 0], "potential_gravity": energy[:, 1],
-        "potential_springs": energy[:, 2], "work_drive": ys[:, 2 * nq],
+        "potential_springs": energy[:, 2], "work_drive": ys[:, 2 * nq] + impulse_work,
         "dissipated": ys[:, 2 * nq + 1], "work_applied": ys[:, 2 * nq + 2],
         "impact_loss": loss, "power_drive": energy[:, 5], "power_dissipated": energy[:, 3],
         "power_applied": energy[:, 4],

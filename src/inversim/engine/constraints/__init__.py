@@ -5,7 +5,8 @@ gamma)`` writes its ``ROWS`` rows starting at row ``r``: the residual ``phi``, i
 time derivative ``phit``, the Jacobian in compact form (per row two body slots of three
 coefficients, ``jac[r, 0:3]`` for body ``rows_body[r, 0]`` and ``jac[r, 3:6]`` for
 ``rows_body[r, 1]``; ground is ``-1``) and ``gamma``, the right-hand side of
-``Phi_q qdd = gamma``.  ``ci``/``cf`` are the constraint's integer and float parameters,
+``Phi_q qdd = gamma``.  ``ci[c]``/``cf[c]`` are the constraint's integer and float parameters (whole tables are
+passed, not row views, which would cost a reference count per call),
 ``blob`` holds curves and profiles, ``state[c]`` a warm start the kind may keep.
 """
 

@@ -21,17 +21,17 @@ ROWS = 1
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    bb, ba = ci[0], ci[1]
-    sigma = cf[5]
-    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
-    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, cf[2], cf[3])
+    bb, ba = ci[c, 0], ci[c, 1]
+    sigma = cf[c, 5]
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, cf[c, 2], cf[c, 3])
     dx, dy = pbx - pax, pby - pay
     dvx, dvy = vbx - vax, vby - vay
     dist = math.hypot(dx, dy)
     if dist < 1e-300:
         dist = 1e-300  # coincident points: the direction is undefined; validation warns
     ux, uy = dx / dist, dy / dist
-    phi[r] = sigma * (dist - cf[4])
+    phi[r] = sigma * (dist - cf[c, 4])
     phit[r] = 0.0
     set_row(jac, rows_body, r, 0, bb, sigma * ux, sigma * uy, sigma * (-ux * rby + uy * rbx))
     set_row(jac, rows_body, r, 1, ba, -sigma * ux, -sigma * uy, -sigma * (-ux * ray + uy * rax))

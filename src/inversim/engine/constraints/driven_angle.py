@@ -19,8 +19,8 @@ ROWS = 1
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    bb, ba = ci[0], ci[1]
-    angle, rate, accel = profile_eval(blob[ci[2]:ci[2] + ci[3]], t)
+    bb, ba = ci[c, 0], ci[c, 1]
+    angle, rate, accel = profile_eval(blob[ci[c, 2]:ci[c, 2] + ci[c, 3]], t)
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
     ta = q[3 * ba + 2] if ba >= 0 else 0.0
     phi[r] = tb - ta - angle

@@ -22,13 +22,13 @@ ROWS = 2
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    bb = ci[0]
-    curve = blob[ci[1]:ci[1] + ci[2]]
-    profile = blob[ci[3]:ci[3] + ci[4]]
+    bb = ci[c, 0]
+    curve = blob[ci[c, 1]:ci[c, 1] + ci[c, 2]]
+    profile = blob[ci[c, 3]:ci[c, 3] + ci[c, 4]]
     s, sd, sdd = profile_eval(profile, t)
     cx, cy, tx, ty, kappa = curve_eval(curve, s)
     nx, ny = -ty, tx
-    pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
+    pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
     phi[r] = pbx - cx
     phi[r + 1] = pby - cy
     phit[r] = -tx * sd

@@ -36,17 +36,17 @@ def half_extent(psi, a, b):
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    bb, ba = ci[0], ci[1]
-    cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[0], cf[1])
-    pax, pay, vpx, vpy, rpx, rpy, wa = point(q, qd, ba, cf[5], cf[6])
+    bb, ba = ci[c, 0], ci[c, 1]
+    cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
+    pax, pay, vpx, vpy, rpx, rpy, wa = point(q, qd, ba, cf[c, 5], cf[c, 6])
     ta = q[3 * ba + 2] if ba >= 0 else 0.0
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
-    nx, ny = rotate(ta, cf[7], cf[8])
+    nx, ny = rotate(ta, cf[c, 7], cf[c, 8])
     dx, dy = cbx - pax, cby - pay
     dvx, dvy = vcx - vpx, vcy - vpy
-    psi = math.atan2(ny, nx) - (tb + cf[2])
-    h, h1, h2 = half_extent(psi, cf[3], cf[4])
-    phi[r] = nx * dx + ny * dy - h - cf[9]
+    psi = math.atan2(ny, nx) - (tb + cf[c, 2])
+    h, h1, h2 = half_extent(psi, cf[c, 3], cf[c, 4])
+    phi[r] = nx * dx + ny * dy - h - cf[c, 9]
     phit[r] = 0.0
     set_row(jac, rows_body, r, 0, bb, nx, ny, -nx * rcy + ny * rcx + h1)
     set_row(jac, rows_body, r, 1, ba, -nx, -ny,

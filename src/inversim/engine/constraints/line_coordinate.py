@@ -49,6 +49,6 @@ def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body,
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    line_row(ci[0], ci[1], cf[0], cf[1], cf[2], cf[3], cf[4], cf[5], cf[6], cf[7],
+    line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5], cf[c, 6], cf[c, 7],
              q, qd, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

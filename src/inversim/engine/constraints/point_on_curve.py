@@ -27,10 +27,10 @@ ROWS = 1
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    bb, ba = ci[0], ci[1]
-    curve = blob[ci[2]:ci[2] + ci[3]]
-    sigma = cf[2]
-    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[0], cf[1])
+    bb, ba = ci[c, 0], ci[c, 1]
+    curve = blob[ci[c, 2]:ci[c, 2] + ci[c, 3]]
+    sigma = cf[c, 2]
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
     if ba >= 0:
         k = 3 * ba
         xa, ya, ta = q[k], q[k + 1], q[k + 2]

@@ -22,8 +22,8 @@ ROWS = 2
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # normal of the axis in A's frame
-    line_row(ci[0], ci[1], cf[0], cf[1], cf[2], cf[3], -cf[5], cf[4], 0.0, 1.0,
+    line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], -cf[c, 5], cf[c, 4], 0.0, 1.0,
              q, qd, r, rows_body, jac, phi, gamma)
-    angle_row(ci[0], ci[1], cf[6], 1.0, q, r + 1, rows_body, jac, phi, gamma)
+    angle_row(ci[c, 0], ci[c, 1], cf[c, 6], 1.0, q, r + 1, rows_body, jac, phi, gamma)
     phit[r] = 0.0
     phit[r + 1] = 0.0

@@ -30,5 +30,5 @@ def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    angle_row(ci[0], ci[1], cf[0], cf[1], q, r, rows_body, jac, phi, gamma)
+    angle_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], q, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

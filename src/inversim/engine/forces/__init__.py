@@ -1,6 +1,7 @@
 """Force kinds.  Each is one module; register a new one by adding it to ``KINDS``.
 
-Every kind's ``evaluate(fi, ff, blob, q, qd, t, Q)`` adds its generalized force to ``Q`` and
+Every kind's ``evaluate(f, fi, ff, blob, q, qd, t, Q)`` (``f`` the element's row in the
+parameter tables ``fi``/``ff``) adds its generalized force to ``Q`` and
 returns ``(potential_energy, dissipated_power, input_power)`` so that the energy balance can be
 closed.  Gravity is not a kind: it is part of every model (``Model.gravity``).
 """
@@ -13,7 +14,7 @@ from . import applied_load, line_spring_damper, rotational_spring_damper, spring
 KINDS = [spring_damper, line_spring_damper, rotational_spring_damper, applied_load]
 KIND_ID = {m.NAME: k for k, m in enumerate(KINDS)}
 
-ARGS = "fi, ff, blob, q, qd, t, Q"
+ARGS = "f, fi, ff, blob, q, qd, t, Q"
 dispatch = build_dispatcher(
     "force_dispatch", KINDS, "evaluate", ARGS, returns="0.0, 0.0, 0.0"
 ).dispatch

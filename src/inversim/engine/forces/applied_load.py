@@ -19,16 +19,16 @@ NAME = "applied_load"
 
 
 @njit(cache=True, inline="always")
-def evaluate(fi, ff, blob, q, qd, t, Q):
-    b = fi[0]
+def evaluate(f, fi, ff, blob, q, qd, t, Q):
+    b = fi[f, 0]
     if b < 0:
         return 0.0, 0.0, 0.0
-    fx = profile_eval(blob[fi[1]:fi[1] + fi[2]], t)[0] if fi[2] > 0 else 0.0
-    fy = profile_eval(blob[fi[3]:fi[3] + fi[4]], t)[0] if fi[4] > 0 else 0.0
-    tau = profile_eval(blob[fi[5]:fi[5] + fi[6]], t)[0] if fi[6] > 0 else 0.0
-    if fi[7] == 1:
+    fx = profile_eval(blob[fi[f, 1]:fi[f, 1] + fi[f, 2]], t)[0] if fi[f, 2] > 0 else 0.0
+    fy = profile_eval(blob[fi[f, 3]:fi[f, 3] + fi[f, 4]], t)[0] if fi[f, 4] > 0 else 0.0
+    tau = profile_eval(blob[fi[f, 5]:fi[f, 5] + fi[f, 6]], t)[0] if fi[f, 6] > 0 else 0.0
+    if fi[f, 7] == 1:
         fx, fy = rotate(q[3 * b + 2], fx, fy)
-    _, _, vx, vy, rx, ry, w = point(q, qd, b, ff[0], ff[1])
+    _, _, vx, vy, rx, ry, w = point(q, qd, b, ff[f, 0], ff[f, 1])
     Q[3 * b] += fx
     Q[3 * b + 1] += fy
     Q[3 * b + 2] += rx * fy - ry * fx + tau

@@ -19,15 +19,15 @@ NAME = "line_spring_damper"
 
 
 @njit(cache=True, inline="always")
-def evaluate(fi, ff, blob, q, qd, t, Q):
-    bb, ba = fi[0], fi[1]
-    k, c, free = ff[6], ff[7], ff[8]
-    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[0], ff[1])
-    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ff[2], ff[3])
+def evaluate(f, fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[f, 0], fi[f, 1]
+    k, c, free = ff[f, 6], ff[f, 7], ff[f, 8]
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[f, 0], ff[f, 1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ff[f, 2], ff[f, 3])
     if ba >= 0:
-        ax, ay = rotate(q[3 * ba + 2], ff[4], ff[5])
+        ax, ay = rotate(q[3 * ba + 2], ff[f, 4], ff[f, 5])
     else:
-        ax, ay = ff[4], ff[5]
+        ax, ay = ff[f, 4], ff[f, 5]
     dx, dy = pbx - pax, pby - pay
     ext = ax * dx + ay * dy - free
     rate = wa * (-ay * dx + ax * dy) + ax * (vbx - vax) + ay * (vby - vay)

@@ -15,9 +15,9 @@ NAME = "rotational_spring_damper"
 
 
 @njit(cache=True, inline="always")
-def evaluate(fi, ff, blob, q, qd, t, Q):
-    bb, ba = fi[0], fi[1]
-    k, c, neutral = ff[0], ff[1], ff[2]
+def evaluate(f, fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[f, 0], fi[f, 1]
+    k, c, neutral = ff[f, 0], ff[f, 1], ff[f, 2]
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
     ta = q[3 * ba + 2] if ba >= 0 else 0.0
     wb = qd[3 * bb + 2] if bb >= 0 else 0.0

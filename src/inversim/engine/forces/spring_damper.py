@@ -19,11 +19,11 @@ NAME = "spring_damper"
 
 
 @njit(cache=True, inline="always")
-def evaluate(fi, ff, blob, q, qd, t, Q):
-    bb, ba = fi[0], fi[1]
-    k, c, free = ff[4], ff[5], ff[6]
-    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[0], ff[1])
-    pax, pay, vax, vay, rax, ray, _ = point(q, qd, ba, ff[2], ff[3])
+def evaluate(f, fi, ff, blob, q, qd, t, Q):
+    bb, ba = fi[f, 0], fi[f, 1]
+    k, c, free = ff[f, 4], ff[f, 5], ff[f, 6]
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[f, 0], ff[f, 1])
+    pax, pay, vax, vay, rax, ray, _ = point(q, qd, ba, ff[f, 2], ff[f, 3])
     dx, dy = pbx - pax, pby - pay
     length = math.hypot(dx, dy)
     if length < 1e-300:

@@ -1,0 +1,155 @@
+"""The metrics layer: from one inversion, the summary quantities a design study compares.
+
+:class:`InversionEvaluator` is the inverter model behind the analysis layer's evaluator
+protocol (:mod:`inversim.analysis.evaluator`): parameter overrides in, a flat dictionary of
+metrics out.  Every parameter of :mod:`inversim.models.inverter_parameters` can be varied by
+its documented name or the paper's symbol.
+
+Metrics (SI; times in s, forces in N, torques in N m, angles in deg where the name says so):
+
+* ``status`` -- ``"ok"`` for a run that reached the end, else the engine's status;
+* ``clean_inversion`` -- reached the end, the body lifted off, and its final orientation is
+  within ``clean_tolerance_deg`` (default 30 deg) of hanging head down (-90 deg);
+* ``slide_time``, ``lift_off_time``, ``recontact_time`` (NaN if it did not happen);
+  ``recontact`` (bool);
+* ``legs_stretched`` (bool) and ``legs_stretched_time`` (NaN if never);
+* ``final_body_angle_deg``, ``final_orientation_error_deg`` (final angle + 90),
+  ``body_angle_min_deg``, ``peak_body_angular_velocity``;
+* per joint ``j`` in toe, ankle, knee, hip: ``{j}_force_peak``, ``{j}_tension_peak``,
+  ``{j}_torque_peak`` (largest magnitude);
+* ``peak_chain_force``, ``peak_drive_power``, ``pallet_static_sag`` (the pallet stroke at
+  rest at t = 0, m; negative = compressed), ``max_residual_position``, ``max_energy_error``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from ..models.inverter import JOINTS, InverterParameters, run_inversion
+from ..models.inverter_parameters import INVERTER_PARAMETERS
+from ..models.parameters import ParameterError, ParameterSet
+
+__all__ = ["InversionEvaluator", "inversion_metrics"]
+
+METRIC_UNITS = {
+    "slide_time": "s", "lift_off_time": "s", "recontact_time": "s",
+    "legs_stretched_time": "s", "final_body_angle_deg": "deg",
+    "final_orientation_error_deg": "deg", "body_angle_min_deg": "deg",
+    "peak_body_angular_velocity": "rad/s", "peak_chain_force": "N", "peak_drive_power": "W",
+    "pallet_static_sag": "m", "max_residual_position": "m", "max_energy_error": "J",
+    **{f"{j}_force_peak": "N" for j in JOINTS}, **{f"{j}_tension_peak": "N" for j in JOINTS},
+    **{f"{j}_torque_peak": "N*m" for j in JOINTS},
+}
+
+
+def _nan(x):
+    return math.nan if x is None else float(x)
+
+
+def inversion_metrics(run, clean_tolerance_deg: float = 30.0) -> dict[str, Any]:
+    """Flat metrics of an :class:`~inversim.models.inverter.Inversion`."""
+    s = run.summary
+    ok = run.result.status == "success"
+    m: dict[str, Any] = {
+        "status": "ok" if ok else run.result.status,
+        "slide_time": _nan(s["slide_time"]),
+        "lift_off_time": _nan(s["lift_off_time"]),
+        "recontact_time": _nan(s["recontact_time"]),
+        "recontact": s["recontact_time"] is not None,
+        "legs_stretched": s["legs_stretched_time"] is not None,
+        "legs_stretched_time": _nan(s["legs_stretched_time"]),
+        "final_body_angle_deg": s["final_body_angle_deg"],
+        "final_orientation_error_deg": s["final_orientation_error_deg"],
+        "body_angle_min_deg": s["body_angle_min_deg"],
+        "peak_body_angular_velocity": abs(s["peak_body_angular_velocity"]),
+        "peak_chain_force": s["peak_chain_force"],
+        "peak_drive_power": s["peak_drive_power"],
+        "pallet_static_sag": s["pallet_stroke_initial"],
+        "max_residual_position": s["max_residual_position"],
+        "max_energy_error": s["max_energy_error"],
+    }
+    for j in JOINTS:
+        v = s["joints"][j]
+        m[f"{j}_force_peak"] = v["force_peak"]
+        m[f"{j}_tension_peak"] = v["tension_peak"]
+        m[f"{j}_torque_peak"] = abs(v["torque_peak"])
+    m["clean_inversion"] = bool(ok and s["lift_off_time"] is not None and
+                                abs(s["final_orientation_error_deg"]) <= clean_tolerance_deg)
+    return m
+
+
+class InversionEvaluator:
+    """The inverter model as an evaluator: ``evaluator({"e_x": 0.12}) -> metrics``.
+
+    Parameters
+    ----------
+    base : mapping, optional
+        Overrides applied to every run (names or symbols; numbers in SI or strings with
+        units), on top of the design file.
+    design_file : path, optional
+        A design TOML (as written by ``inversim run`` into ``parameters.toml``).
+    clean_tolerance_deg : float
+        Tolerance on the final orientation for ``clean_inversion``.
+
+    Examples
+    --------
+    >>> ev = InversionEvaluator()
+    >>> ev.to_si("e_x", "120 mm")
+    0.12
+    """
+
+    metric_units = METRIC_UNITS
+
+    def __init__(self, base: Mapping[str, Any] | None = None, design_file: str | Path | None = None,
+                 clean_tolerance_deg: float = 30.0):
+        self.design_file = None if design_file is None else str(design_file)
+        self.base_overrides = dict(base or {})
+        self.clean_tolerance_deg = float(clean_tolerance_deg)
+        self._params = InverterParameters(self.base_overrides, design_file=self.design_file)
+
+    @classmethod
+    def from_file(cls, path: str | Path | None, base_overrides: Mapping[str, Any] | None = None):
+        return cls(base_overrides, path)
+
+    @property
+    def params(self) -> ParameterSet:
+        return self._params
+
+    @property
+    def units(self) -> dict[str, str]:
+        return {p.name: p.unit for p in INVERTER_PARAMETERS}
+
+    def parameter_names(self) -> list[str]:
+        return [p.name for p in INVERTER_PARAMETERS]
+
+    def canonical(self, name: str) -> str:
+        return self._params.resolve_name(name)
+
+    def to_si(self, name: str, value) -> float:
+        try:
+            return self._params.to_si(name, value)
+        except ParameterError as exc:
+            raise ValueError(str(exc)) from None
+
+    def default(self, name: str) -> float:
+        return self._params[name]
+
+    def fingerprint(self) -> dict[str, Any]:
+        return {"model": "inverter", "design_file": self.design_file,
+                "base": {k: str(v) for k, v in self.base_overrides.items()},
+                "clean_tolerance_deg": self.clean_tolerance_deg}
+
+    def __call__(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
+        params = self._params.updated(dict(overrides))
+        run = run_inversion(params)
+        return inversion_metrics(run, self.clean_tolerance_deg)
+
+    def __getstate__(self):
+        return {"design_file": self.design_file, "base_overrides": self.base_overrides,
+                "clean_tolerance_deg": self.clean_tolerance_deg}
+
+    def __setstate__(self, state):
+        self.__init__(state["base_overrides"], state["design_file"], state["clean_tolerance_deg"])

@@ -1,0 +1,169 @@
+"""``inversim`` command line: run the paper's inversion, list parameters, sweep, compare.
+
+    inversim run [design.toml] [--set name=value ...] [--out DIR] [--no-figures]
+    inversim params [--group bird] [--format table|toml]
+    inversim sweep | sensitivity | flock ...   (design studies)
+    inversim compare RUN_DIR measured.csv ...  (validation against measured tracks)
+
+Values take units: ``--set e_x=111mm --set v_g=0.5m/s --set phi=37deg``; names are the
+documented ones or the paper's symbols.  Bad input fails before the run, naming the
+parameter, its value and what is valid; the exit status is then 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .. import __version__
+
+
+def _parse_sets(items: list[str]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise SystemExit(_fail(f"--set {item!r}: write name=value, e.g. --set e_x=111mm"))
+        k, v = item.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def _fail(message: str) -> int:
+    print(f"inversim: error: {message}", file=sys.stderr)
+    return 2
+
+
+def cmd_run(args) -> int:
+    from ..io import write_json, write_table, write_text
+    from ..models.inverter import InverterParameters, prepare, run_inversion
+    from ..models.parameters import ParameterError
+
+    t0 = time.perf_counter()
+    try:
+        params = InverterParameters(_parse_sets(args.set), design_file=args.design)
+        prepared = prepare(params)
+    except ParameterError as exc:
+        return _fail(str(exc))
+    run = run_inversion(params, prepared=prepared)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = [
+        write_table(run.series, out / "timeseries.parquet"),
+        write_table(run.series, out / "timeseries.csv"),
+        write_json(out / "summary.json", run.summary),
+        write_text(out / "parameters.toml", params.to_toml(
+            "inversim run: the fully resolved parameters of this run.\n"
+            f"Reproduce it with: inversim run {out / 'parameters.toml'} --out DIR")),
+        write_text(out / "events.txt", "\n".join(str(e) for e in run.result.events) + "\n"),
+        write_text(out / "assembly.txt", str(run.result.assembly) + "\n"),
+    ]
+    if not args.no_figures:
+        from .plots import inversion as figures
+
+        written += figures.write_all(run, out)
+    print(format_summary(run))
+    print(f"\nwrote {len(written)} files to {out}/ in {time.perf_counter() - t0:.2f} s:")
+    for p in written:
+        print(f"  {p}")
+    return 0 if run.result.success else 1
+
+
+def format_summary(run) -> str:
+    """The summary as a readable table."""
+    s = run.summary
+
+    def t(x):
+        return "-" if x is None else f"{x:.4f} s"
+
+    names = {1: "1 stick", 2: "2 slide", 3: "3 free", 4: "4 re-contact"}
+    lines = [
+        f"inversion: {s['status']} ({s['message']})",
+        f"  regions in order       {' -> '.join(names[r] for r in s['regions'])}",
+        f"  slide (stop released)  {t(s['slide_time'])}",
+        f"  lift-off               {t(s['lift_off_time'])}"
+        + ("" if s["lift_off_pallet_angle_deg"] is None else
+           f"  (pallet at {s['lift_off_pallet_angle_deg']:.1f} deg)"),
+        f"  back onto the pallet   {t(s['recontact_time'])}",
+        f"  legs stretched         {t(s['legs_stretched_time'])}"
+        + (f"  ({s['legs_stretched_joint']} reached its limit)" if s["legs_stretched_joint"]
+           else ""),
+        f"  body angle min / final {s['body_angle_min_deg']:.1f} deg at "
+        f"{s['body_angle_min_time']:.3f} s / {s['final_body_angle_deg']:.1f} deg",
+        f"  peak chain force       {s['peak_chain_force']:.2f} N, drive power "
+        f"{s['peak_drive_power']:.2f} W",
+        f"  max residual           {s['max_residual_position']:.1e} m (before projection "
+        f"{s['max_drift_before_projection']:.1e}; the paper: 3e-4 m)",
+        "",
+        f"  {'joint':<6} {'peak force':>11} {'at':>8} {'peak tension':>13} {'peak torque':>12}"
+        f" {'at':>8}",
+    ]
+    for j, v in s["joints"].items():
+        lines.append(f"  {j:<6} {v['force_peak']:>9.2f} N {v['force_peak_time']:>7.3f}s "
+                     f"{v['tension_peak']:>11.2f} N {v['torque_peak']:>9.4f} Nm "
+                     f"{v['torque_peak_time']:>7.3f}s")
+    c = s["counters"]
+    lines.append(f"\n  solver: {c['steps']} steps, {c['rejected_steps']} rejected, "
+                 f"{c['rhs_evaluations']} rhs evaluations, {c['events']} events")
+    return "\n".join(lines)
+
+
+def cmd_params(args) -> int:
+    from ..models.inverter import InverterParameters
+    from ..models.parameters import ParameterError
+
+    try:
+        params = InverterParameters(_parse_sets(args.set), design_file=args.design)
+    except ParameterError as exc:
+        return _fail(str(exc))
+    if args.format == "toml":
+        print(params.to_toml("inversim parameters"), end="")
+        return 0
+    rows = [r for r in params.table() if args.group in (None, r["group"])]
+    w = max(len(r["name"]) for r in rows)
+    print(f"{'name':<{w}}  {'symbol':<7} {'value':>14}  {'source':<7} meaning")
+    group = None
+    for r in rows:
+        if r["group"] != group:
+            group = r["group"]
+            print(f"[{group}]")
+        print(f"{r['name']:<{w}}  {r['symbol']:<7} {r['value']:>14}  {r['source']:<7} "
+              f"{r['meaning']}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="inversim", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"inversim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate one inversion and write results and figures")
+    run.add_argument("design", nargs="?", help="design file (TOML; keys: names or symbols)")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     help="override a parameter, e.g. --set e_x=111mm (repeatable)")
+    run.add_argument("--out", default="out/run", help="output folder (default out/run)")
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.set_defaults(func=cmd_run)
+    params = sub.add_parser("params", help="list every parameter: default, unit, symbol, meaning")
+    params.add_argument("design", nargs="?")
+    params.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    params.add_argument("--group", choices=["design", "operation", "bird", "simulation"])
+    params.add_argument("--format", choices=["table", "toml"], default="table")
+    params.set_defaults(func=cmd_params)
+    for module in ("cli_sweep", "cli_compare"):
+        try:
+            mod = __import__(f"inversim.interfaces.{module}", fromlist=["register"])
+        except ImportError:
+            continue
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

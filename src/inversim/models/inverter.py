@@ -1,0 +1,372 @@
+"""The paper's live-bird inverter and bird, built on the engine.
+
+The machine (Fig. 1, as reconstructed in ``docs/model.md``): a composite track (straight top
+run ``Y = +e_y``, the right half of the ellipse ``X^2/e_x^2 + Y^2/e_y^2 = 1``, straight bottom
+run ``Y = -e_y``) carries a trolley on two rollers; a chain path (straight top run
+``Y = +r_g``, the gear circle clockwise, straight bottom run) carries the link pin ``P_g`` at
+the chain speed ``v_g``; a link of length ``d1`` joins ``P_g`` to the trolley at ``A1``; the
+pallet slides along the trolley normal on its spring-damper; the bird's foot is hinged on the
+pallet at ``J1``, then shank, thigh and the elliptical body hinged at the hip ``J4``.
+
+The bird (Fig. 2): absolute limb angles ``phi_n = theta_w + sum_{m<=n} (-1)^m varphi_m``;
+``J2 = J1 + l1 e(phi1)``, ``J3 = J2 - l2 e(phi2)``, ``J4 = J3 + l3 e(phi3)``,
+``Jc = J4 - l4 e(phi4)``; body orientation ``varphi_c = phi4 + varphi - pi``.
+
+Contact (Fig. 3): Region 1 stick = normal contact (ellipse on the pallet line, clearance
+``s_h``) + a one-way stop against backward motion + orientation parallel to the pallet
+(``varphi_c = theta_w - pi``); Region 2 slide = the stop released (``f_t`` reached 0); Region 3
+free = all released (``f_n`` reached 0).  Transitions are the engine's unilateral events.  If
+the body comes back onto the pallet the normal contact closes with an impact (restitution
+``contact_restitution``, default plastic) and the body then rocks and slides on its ellipse
+without friction (the orientation lock is not re-engaged): reported as region 4.
+
+Example
+-------
+>>> from inversim.models.inverter import run_inversion
+>>> run = run_inversion({"chain_speed": "0.457 m/s"})
+>>> run.summary["regions"][:3]
+[1, 2, 3]
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..engine import (
+    AssemblyError,
+    CircularArc,
+    CompositePath,
+    ConstantRate,
+    EllipticalArc,
+    Line,
+    ModelError,
+    System,
+    simulate,
+)
+from ..engine.dynamics import accelerations
+from ..engine.types import make_work
+from .inverter_parameters import INVERTER_PARAMETERS
+from .parameters import ParameterError, ParameterSet
+
+__all__ = ["InverterParameters", "build_inverter", "run_inversion", "Inversion",
+           "GeometryError", "JOINTS"]
+
+JOINTS = ("toe", "ankle", "knee", "hip")
+LIMBS = ("foot", "shank", "thigh", "body")
+
+
+class GeometryError(ParameterError):
+    """A design or bird that cannot be built or cannot move (named parameters)."""
+
+
+def InverterParameters(values=None, design_file=None) -> ParameterSet:  # noqa: N802
+    """The inverter's :class:`ParameterSet`: defaults, then a design file, then ``values``."""
+    base = ParameterSet(INVERTER_PARAMETERS) if design_file is None else \
+        ParameterSet.from_toml(INVERTER_PARAMETERS, design_file)
+    return base.updated(values or {})
+
+
+@dataclass
+class InverterModel:
+    """The built system with the handles needed to read its results."""
+
+    params: ParameterSet
+    system: System
+    track: CompositePath
+    chain: CompositePath
+    initial: dict[str, Any] = field(default_factory=dict)
+    compiled: Any = None
+
+
+def _e(a: float) -> np.ndarray:
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def relative_angle_map(p) -> dict[str, tuple[float, float]]:
+    """``theta_B - theta_A = sign * varphi_i + offset`` for each bird joint (engine angle from
+    the paper's joint angle)."""
+    return {
+        "toe": (-1.0, 0.0),          # theta_foot - theta_pallet = -phi1
+        "ankle": (1.0, math.pi),     # theta_shank - theta_foot = phi2 + pi
+        "knee": (-1.0, -math.pi),    # theta_thigh - theta_shank = -phi3 - pi
+        "hip": (1.0, p["hip_angle"] - math.pi),  # theta_body - theta_thigh = phi4 + phi - pi
+    }
+
+
+def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
+    """Build the inverter and bird at t = 0 (bodies placed from the paper's initial state).
+
+    Raises :class:`GeometryError` naming the parameters when the design cannot be built.
+    """
+    p = params if isinstance(params, ParameterSet) else InverterParameters(params)
+    _check_geometry(p)
+    ex, ey, rg = p["e_x"], p["e_y"], p["r_g"]
+    d1, d2, d3 = p["d1"], p["d2"], p["d3"]
+    run = p["straight_run_length"]
+    track = CompositePath([Line((-run, ey), (0.0, ey)),
+                           EllipticalArc((0.0, 0.0), ex, ey, math.pi / 2, -math.pi),
+                           Line((0.0, -ey), (-run, -ey))])
+    chain = CompositePath([Line((-run, rg), (0.0, rg)),
+                           CircularArc((0.0, 0.0), rg, math.pi / 2, -math.pi),
+                           Line((0.0, -rg), (-run, -rg))])
+    # --- machine at t = 0, everything on the straight top runs (closed form)
+    x0 = p["chain_start_x"]
+    pg = np.array([x0, rg])
+    dy = ey - rg
+    a1 = np.array([x0 - math.sqrt(d1 * d1 - dy * dy), ey])
+    theta_g = math.atan2(a1[1] - pg[1], a1[0] - pg[0])
+    theta_w = math.pi
+    u_w = _e(theta_w)
+    n_w = np.array([math.sin(theta_w), -math.cos(theta_w)])
+    front = a1 - d2 * u_w
+    if front[0] > 0.0:
+        raise GeometryError(
+            f"chain_start_x = {x0 * 1e3:.4g} mm puts the front roller at X = "
+            f"{front[0] * 1e3:.4g} mm, past the start of the turn; the trolley must start on "
+            "the straight top run (chain_start_x <= "
+            f"{(-(d2 + math.sqrt(d1 * d1 - dy * dy))) * 1e3:.4g} mm)")
+    mid = a1 + 0.5 * (d3 - d2) * u_w  # roller midpoint: the pallet axis and the trolley centre
+    v = (p["v_g"], 0.0)
+    weight = _bird_mass(p) + p["pallet_mass"]
+    h0 = p["initial_pallet_stroke"]
+    if math.isnan(h0):
+        h0 = -weight * 9.81 / p["k_p"]  # static sag of pallet + bird on the spring
+    pallet_origin = mid + (p["h_o"] + h0) * n_w
+    j1 = pallet_origin - p["eps"] * u_w
+
+    s = System(name="inverter")
+    link = s.add_body("link", p["link_mass"], p["link_mass"] * d1**2 / 12,
+                      tuple((pg + a1) / 2), theta_g, v,
+                      markers={"pin": (-d1 / 2, 0.0), "a1": (d1 / 2, 0.0)})
+    span = d2 + d3
+    trolley = s.add_body("trolley", p["trolley_mass"], p["trolley_mass"] * max(span, 0.01)**2 / 12,
+                         tuple(mid), theta_w, v,
+                         markers={"front_roller": (-span / 2, 0.0), "back_roller": (span / 2, 0.0),
+                                  "a1": ((d2 - d3) / 2, 0.0), "axis": (0.0, 0.0)})
+    pallet = s.add_body("pallet", p["pallet_mass"],
+                        p["pallet_mass"] * p["pallet_width"]**2 / 12, tuple(pallet_origin),
+                        theta_w, v, markers={"surface": (0.0, 0.0), "toe": (-p["eps"], 0.0)})
+    s.add_driven_point("chain", link, "pin", chain,
+                       ConstantRate(p["v_g"], initial=run + x0))
+    s.add_revolute("link_pin", link, "a1", trolley, "a1")
+    s.add_point_on_curve("front_roller", trolley, "front_roller", track)
+    s.add_point_on_curve("back_roller", trolley, "back_roller", track)
+    # the pallet axis is the trolley's local -y (= n_w, upwards on the top run)
+    s.add_prismatic("pallet_guide", trolley, "axis", (0.0, -1.0), pallet, "surface", angle=0.0)
+    s.add_line_spring_damper("pallet_spring", trolley, "axis", (0.0, -1.0), pallet, "surface",
+                             p["k_p"], p["b_p"], free_length=p["h_o"])
+
+    # --- the bird from the paper's joint angles
+    phi = [p["toe_angle"], p["ankle_angle"], p["knee_angle"], p["hip_joint_angle"]]
+    a_1 = theta_w - phi[0]
+    a_2 = a_1 + phi[1]
+    a_3 = a_2 - phi[2]
+    a_4 = a_3 + phi[3]
+    l1, l2, l3, l4 = p["l1"], p["l2"], p["l3"], p["l4"]
+    j2 = j1 + l1 * _e(a_1)
+    j3 = j2 - l2 * _e(a_2)
+    j4 = j3 + l3 * _e(a_3)
+    jc_angles = j4 - l4 * _e(a_4)
+    # the paper's printed centre (-108, 333) mm sits 18 mm behind and 60 mm above its J1
+    # (-90, 273) mm: it satisfies the contact, the printed angles do not (notes); start the
+    # body there (in the pallet's frame) and let assembly fit the leg angles
+    jc = j1 + (-0.018) * (-u_w) + 0.060 * n_w if _is_paper_bird(p) else jc_angles
+    phi_c = a_4 + p["hip_angle"] - math.pi
+    foot = s.add_body("foot", p["foot_mass"], p["foot_mass"] * l1**2 / 12, tuple((j1 + j2) / 2),
+                      a_1, v, markers={"toe": (-l1 / 2, 0.0), "ankle": (l1 / 2, 0.0)})
+    shank = s.add_body("shank", p["shank_mass"], p["shank_mass"] * l2**2 / 12,
+                       tuple((j2 + j3) / 2), a_2 + math.pi, v,
+                       markers={"ankle": (-l2 / 2, 0.0), "knee": (l2 / 2, 0.0)})
+    thigh = s.add_body("thigh", p["thigh_mass"], p["thigh_mass"] * l3**2 / 12,
+                       tuple((j3 + j4) / 2), a_3, v,
+                       markers={"knee": (-l3 / 2, 0.0), "hip": (l3 / 2, 0.0)})
+    lam, eta = p["body_half_length"], p["body_half_height"]
+    hip_local = tuple(l4 * _e(math.pi - p["hip_angle"]))
+    body = s.add_body("body", p["body_mass"], p["body_mass"] * (lam**2 + eta**2) / 4, tuple(jc),
+                      phi_c, v, markers={"hip": hip_local, "centre": (0.0, 0.0)})
+    s.add_revolute("toe", pallet, "toe", foot, "toe")
+    s.add_revolute("ankle", foot, "ankle", shank, "ankle")
+    s.add_revolute("knee", shank, "knee", thigh, "knee")
+    s.add_revolute("hip", thigh, "hip", body, "hip")
+    maps = relative_angle_map(p)
+    pairs = {"toe": (pallet, foot), "ankle": (foot, shank), "knee": (shank, thigh),
+             "hip": (thigh, body)}
+    names = {"toe": "toe_angle", "ankle": "ankle_angle", "knee": "knee_angle",
+             "hip": "hip_joint_angle"}
+    for i, j in enumerate(JOINTS):
+        a, b = pairs[j]
+        sign, off = maps[j]
+        neutral = sign * phi[i] + off
+        s.add_rotational_spring_damper(f"{j}_spring", a, b, p[f"k{i + 1}"], p[f"b{i + 1}"],
+                                       neutral_angle=neutral)
+        lo = sign * p[f"{names[j]}_min"] + off
+        hi = sign * p[f"{names[j]}_max"] + off
+        s.add_joint_limit(f"{j}_limit", a, b, lower=min(lo, hi), upper=max(lo, hi),
+                          restitution=p["limit_restitution"])
+    # --- contact regions
+    s.add_ellipse_line_contact("contact", pallet, "surface", (0.0, -1.0), body, "centre",
+                               (lam, eta), axis_angle=0.0, offset=p["s_h"],
+                               restitution=p["contact_restitution"])
+    # stop: the body may advance (towards -x of the pallet frame, the direction of travel at
+    # the start) but not go back
+    s.add_line_coordinate("stop", pallet, "surface", (-1.0, 0.0), body, "centre",
+                          offset=float(np.dot(-u_w, jc - pallet_origin)), unilateral=True,
+                          follows="contact")
+    s.add_relative_angle("orientation", pallet, body, -math.pi, follows="contact")
+    model = InverterModel(p, s, track, chain, {
+        "pallet_stroke": h0, "theta_g": theta_g, "A1": a1, "P_g": pg, "J1": j1,
+        "centre_from_angles": jc_angles, "centre": jc,
+    })
+    return model
+
+
+def _is_paper_bird(p) -> bool:
+    keys = ("l1", "l2", "l3", "l4", "toe_angle", "ankle_angle", "knee_angle",
+            "hip_joint_angle", "hip_angle", "body_half_height")
+    return all(p[k] == p.spec[p.resolve_name(k)].default for k in keys)
+
+
+def _bird_mass(p) -> float:
+    return p["body_mass"] + p["foot_mass"] + p["shank_mass"] + p["thigh_mass"]
+
+
+def _check_geometry(p) -> None:
+    """Designs that cannot be built, named by their parameters, before any run."""
+    ex, ey, rg, d1 = p["e_x"], p["e_y"], p["r_g"], p["d1"]
+    d2, d3 = p["d2"], p["d3"]
+    if abs(ey - rg) >= d1:
+        raise GeometryError(
+            f"link_length d1 = {d1 * 1e3:.4g} mm cannot reach from the chain (gear_radius r_g "
+            f"= {rg * 1e3:.4g} mm) to the track (track_semi_axis_y e_y = {ey * 1e3:.4g} mm): "
+            f"it must exceed |e_y - r_g| = {abs(ey - rg) * 1e3:.4g} mm")
+    if d2 + d3 <= 0.0:
+        raise GeometryError("front_roller_offset d2 + back_roller_offset d3 must be > 0")
+    # the rollers (a chord d2 + d3) must fit in the half ellipse at its tightest bend: the
+    # chord between two points of the turn cannot exceed the ellipse's height 2 e_y, and the
+    # trolley must not be wider than the turn is deep
+    if d2 + d3 >= 2 * ey:
+        raise GeometryError(
+            f"the trolley's roller span d2 + d3 = {(d2 + d3) * 1e3:.4g} mm does not fit the "
+            f"turn: it must be < 2 e_y = {2 * ey * 1e3:.4g} mm")
+    # distance between chain path and track along the turn must stay within the link length
+    u = np.linspace(-math.pi / 2, math.pi / 2, 721)
+    track_pts = np.column_stack([ex * np.cos(u), ey * np.sin(u)])
+    chain_pts = np.column_stack([rg * np.cos(u), rg * np.sin(u)])
+    gap = np.min(np.linalg.norm(track_pts[:, None, :] - chain_pts[None, ::8, :], axis=2), axis=1)
+    if gap.max() >= d1 - 1e-4:
+        raise GeometryError(
+            f"link_length d1 = {d1 * 1e3:.4g} mm cannot reach the chain in the turn: the track "
+            f"(e_x = {ex * 1e3:.4g} mm, e_y = {ey * 1e3:.4g} mm) lies up to "
+            f"{gap.max() * 1e3:.4g} mm from the gear circle (r_g = {rg * 1e3:.4g} mm)")
+    reach = p["l1"] + p["l2"] + p["l3"] + p["l4"]
+    if reach <= p["body_half_height"] + p["s_h"]:
+        raise GeometryError(
+            f"the bird does not fit on the pallet: its legs and hip (l1 + l2 + l3 + l4 = "
+            f"{reach * 1e3:.4g} mm) cannot hold the body centre body_half_height eta + s_h = "
+            f"{(p['body_half_height'] + p['s_h']) * 1e3:.4g} mm above the pallet")
+
+
+def _leg_preload(model: InverterModel, compiled, q, qd) -> None:
+    """Set the neutral angles of the ankle and knee springs so that the bird is at rest
+    relative to the pallet at t = 0 (no acceleration of the leg's free mode in Region 1) and
+    the stop pushes with ``initial_stop_force``.  Both conditions are linear in the two
+    neutral offsets, so two probes and a 2x2 solve give them exactly."""
+    m = compiled.model
+    data = compiled.new_data()
+    work = make_work(m)
+    fidx = {n: k for k, n in enumerate(compiled.force_names)}
+    k_ankle, k_knee = fidx["ankle_spring"], fidx["knee_spring"]
+    target = model.params["initial_stop_force"]
+    stop_row = compiled.rows_of("stop").start
+    foot = 3 * compiled.body_names.index("foot") + 2
+    nq = q.size
+    qdd = np.empty(nq)
+
+    def conditions():
+        lam_full = np.zeros(compiled.n_rows)
+        mrows = accelerations(m, data, work, 0.0, q, qd, qdd)
+        r = 0
+        rf = 0
+        for c in range(m.con_kind.shape[0]):
+            n = int(m.con_rows[c])
+            if data.active[c]:
+                lam_full[rf:rf + n] = work.lam[r:r + n]
+                r += n
+            rf += n
+        assert r == mrows
+        return np.array([qdd[foot], lam_full[stop_row] - target])
+
+    base = conditions()
+    if not np.all(np.isfinite(base)) or float(m.frc_float[k_ankle, 0]) == 0.0 and \
+            float(m.frc_float[k_knee, 0]) == 0.0:
+        return
+    jac = np.zeros((2, 2))
+    for col, k in enumerate((k_ankle, k_knee)):
+        m.frc_float[k, 2] += 1e-3
+        jac[:, col] = (conditions() - base) / 1e-3
+        m.frc_float[k, 2] -= 1e-3
+    try:
+        delta = np.linalg.solve(jac, -base)
+    except np.linalg.LinAlgError:
+        return
+    m.frc_float[k_ankle, 2] += delta[0]
+    m.frc_float[k_knee, 2] += delta[1]
+    model.initial["neutral_offsets"] = {"ankle": float(delta[0]), "knee": float(delta[1])}
+
+
+def prepare(params=None):
+    """Build, compile and assemble: returns ``(model, compiled, q0, qd0, report)``."""
+    model = build_inverter(params)
+    compiled = model.system.compile()
+    from ..engine import assemble
+
+    machine = [f"{b}.{c}" for b in ("link", "trolley", "pallet") for c in ("x", "y", "theta")]
+    try:
+        q, qd, report = assemble(compiled, fixed=machine)
+    except AssemblyError as exc:
+        raise GeometryError(
+            "the bird cannot stand on the pallet in the initial posture (toe_angle, "
+            "ankle_angle, knee_angle, hip_joint_angle and the limb lengths l1..l4 cannot reach "
+            f"a body resting on the pallet): {exc}") from None
+    _leg_preload(model, compiled, q, qd)
+    model.compiled = compiled
+    return model, compiled, q, qd, report
+
+
+@dataclass
+class Inversion:
+    """One inversion: parameters, engine result, time series and summary."""
+
+    params: ParameterSet
+    model: InverterModel
+    result: Any
+    series: Any
+    summary: dict[str, Any]
+
+    @property
+    def status(self) -> str:
+        return self.result.status
+
+
+def run_inversion(params=None, *, prepared=None, t_eval=None) -> Inversion:
+    """Simulate the inversion with ``params`` (a ParameterSet or overrides)."""
+    from .inverter_outputs import series_and_summary
+
+    p = params if isinstance(params, ParameterSet) else InverterParameters(params)
+    model, compiled, q, qd, report = prepared if prepared is not None else prepare(p)
+    duration, dt = p["duration"], p["output_step"]
+    if t_eval is None:
+        t_eval = np.arange(0.0, duration + 0.5 * dt, dt)
+        t_eval = t_eval[t_eval <= duration + 1e-12]
+    try:
+        result = simulate(compiled, duration, t_eval=t_eval, rtol=p["rtol"], atol=p["atol"],
+                          q0=q, qd0=qd, assemble=False)
+    except ModelError as exc:
+        raise GeometryError(str(exc)) from None
+    result.assembly = report
+    series, summary = series_and_summary(model, result)
+    return Inversion(p, model, result, series, summary)

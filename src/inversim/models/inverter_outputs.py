@@ -1,0 +1,209 @@
+"""Time series and summary of an inversion: what an engineer reads.
+
+Sign conventions
+----------------
+* ``f_n`` -- normal force of the pallet on the body (>= 0 in contact), N.
+* ``f_t`` -- force of the stop on the body along the direction of travel (>= 0), N.
+* ``contact_torque`` -- torque of the pallet on the body that keeps it parallel (Eq. 13), N m.
+* Joint force: the force the joint exerts on its distal segment (toe: on the foot, ankle: on
+  the shank, knee: on the thigh, hip: on the body), in ground axes (``_fx``, ``_fy``) and
+  along/across a limb: ``_tension`` > 0 pulls the limb apart at that joint (the toe, ankle
+  and knee on the limb above them, the hip on the thigh), ``_shear`` the component across it.
+* Joint torque: the torque the joint exerts on its distal segment about the joint (spring,
+  damper and end stop together), N m.
+* Angles: paper convention (``varphi_1..4`` joint angles, ``varphi_c`` body orientation), rad.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .inverter import JOINTS, relative_angle_map
+
+STRETCH_THRESHOLD = 0.95
+DISTAL = {"toe": "foot", "ankle": "shank", "knee": "thigh", "hip": "body"}
+PROXIMAL = {"toe": "pallet", "ankle": "foot", "knee": "shank", "hip": "thigh"}
+# limb whose axis defines "along": the segment above the joint, except the hip (thigh)
+AXIS_LIMB = {"toe": "foot", "ankle": "shank", "knee": "thigh", "hip": "thigh"}
+
+
+def _angle(result, body):
+    return result.coordinate(f"{body}.theta")
+
+
+def series_and_summary(model, result):
+    import pandas as pd
+
+    p = model.params
+    comp = result.compiled
+    t = result.t
+    cols: dict[str, np.ndarray] = {"t": t}
+    # body and points
+    centre = result.point("body", "centre")
+    cols["body_centre_x"], cols["body_centre_y"] = centre[:, 0], centre[:, 1]
+    for name, (body, marker) in {"hip": ("body", "hip"), "knee": ("thigh", "knee"),
+                                 "ankle": ("shank", "ankle"), "toe": ("foot", "toe"),
+                                 "pin": ("link", "pin"), "front_roller": ("trolley", "front_roller"),
+                                 "back_roller": ("trolley", "back_roller"),
+                                 "link_pin": ("trolley", "a1"), "trolley_axis": ("trolley", "axis"),
+                                 "pallet_centre": ("pallet", "surface")}.items():
+        xy = result.point(body, marker)
+        cols[f"{name}_x"], cols[f"{name}_y"] = xy[:, 0], xy[:, 1]
+    theta_w = _angle(result, "trolley")
+    cols["pallet_angle"] = theta_w
+    cols["body_angle"] = _angle(result, "body")  # varphi_c (Eq. 2, corrected)
+    ib = comp.coordinate_names.index("body.theta")
+    cols["body_angular_velocity"] = result.qd[:, ib]
+    cols["body_angular_acceleration"] = result.qdd[:, ib]
+    # pallet stroke h: along the trolley normal, from the nominal spring length
+    axis = result.point("trolley", "axis")
+    surface = result.point("pallet", "surface")
+    n = np.column_stack([np.sin(theta_w), -np.cos(theta_w)])
+    cols["pallet_stroke"] = np.einsum("ij,ij->i", surface - axis, n) - p["h_o"]
+    # joint angles (paper convention)
+    maps = relative_angle_map(p)
+    for i, j in enumerate(JOINTS):
+        sign, off = maps[j]
+        rel = _angle(result, DISTAL[j]) - _angle(result, PROXIMAL[j])
+        cols[f"{j}_angle"] = (rel - off) / sign
+    # contact
+    f_n = result.multiplier("contact")[:, 0]
+    f_t = result.multiplier("stop")[:, 0]
+    tau_c = result.multiplier("orientation")[:, 0]
+    cols["f_n"], cols["f_t"], cols["contact_torque"] = f_n, f_t, tau_c
+    act = {name: result.active[:, comp.constraint_index[name]] for name in
+           ("contact", "stop", "orientation")}
+    region = np.where(act["contact"] & act["orientation"] & act["stop"], 1,
+                      np.where(act["contact"] & act["orientation"], 2,
+                               np.where(act["contact"], 4, 3)))
+    cols["region"] = region
+    # joint loads
+    forces = {nm: k for k, nm in enumerate(comp.force_names)}
+    for j in JOINTS:
+        reac = result.reaction(j)
+        fx, fy = reac["fx"].to_numpy(), reac["fy"].to_numpy()
+        limb = AXIS_LIMB[j]
+        th = _angle(result, limb)
+        ax, ay = np.cos(th), np.sin(th)
+        if j == "hip":  # force on the thigh's distal end = -(force on the body)
+            tension = -(fx * ax + fy * ay)
+            shear = -(-fx * ay + fy * ax)
+        else:  # force on the limb's proximal end; outward there is -x
+            tension = -(fx * ax + fy * ay)
+            shear = -fx * ay + fy * ax
+        cols[f"{j}_fx"], cols[f"{j}_fy"] = fx, fy
+        cols[f"{j}_tension"], cols[f"{j}_shear"] = tension, shear
+        cols[f"{j}_force"] = np.hypot(fx, fy)
+        # torque on the distal segment: spring-damper plus end stops
+        k = forces[f"{j}_spring"]
+        ff = comp.model.frc_float[k]
+        rel = _angle(result, DISTAL[j]) - _angle(result, PROXIMAL[j])
+        ia = comp.coordinate_names.index(f"{DISTAL[j]}.theta")
+        ip = comp.coordinate_names.index(f"{PROXIMAL[j]}.theta")
+        rate = result.qd[:, ia] - result.qd[:, ip]
+        torque = -ff[0] * (rel - ff[2]) - ff[1] * rate
+        for side in ("lower", "upper"):
+            name = f"{j}_limit.{side}"
+            c = comp.constraint_index[name]
+            sigma = comp.model.con_float[c, 1]
+            torque = torque + sigma * result.multiplier(name)[:, 0]
+        cols[f"{j}_torque"] = torque
+    drive = result.driver("chain")
+    cols["chain_force"] = drive["force_tangential"].to_numpy()
+    cols["drive_power"] = drive["power"].to_numpy()
+    toe = np.column_stack([cols["toe_x"], cols["toe_y"]])
+    hip = np.column_stack([cols["hip_x"], cols["hip_y"]])
+    cols["leg_stretch"] = np.linalg.norm(hip - toe, axis=1) / (p["l1"] + p["l2"] + p["l3"])
+    cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
+    cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
+    cols["energy_error"] = result.energy_balance()["error"].to_numpy()
+    series = pd.DataFrame(cols)
+    return series, _summary(model, result, series)
+
+
+def _first_event(result, element, kind):
+    for e in result.events:
+        if e.element == element and e.kind == kind:
+            return e.time
+    return None
+
+
+def _summary(model, result, s) -> dict:
+    t = s["t"].to_numpy()
+    regions = []
+    for r in s["region"].to_numpy():
+        if not regions or regions[-1] != int(r):
+            regions.append(int(r))
+    transitions = []
+    for e in result.events:
+        if e.element in ("stop", "contact") and e.kind in ("released", "closed"):
+            transitions.append({"time": e.time, "element": e.element, "event": e.kind})
+    lift = _first_event(result, "contact", "released")
+    slide = _first_event(result, "stop", "released")
+    recontact = _first_event(result, "contact", "closed")
+    theta_w = s["pallet_angle"].to_numpy()
+    lift_angle = float(np.interp(lift, t, theta_w)) if lift is not None else None
+    limit_events = [{"time": e.time, "element": e.element, "event": e.kind}
+                    for e in result.events if "_limit." in e.element]
+    # legs stretched (the paper's singularity, Figs. 7-8): the toe-to-hip distance reaches
+    # STRETCH_THRESHOLD of the leg's length l1 + l2 + l3 while the body is free; the joint
+    # named is the leg joint then closest to straight
+    rho = s["leg_stretch"].to_numpy()
+    free = s["region"].to_numpy() != 1
+    hit = np.nonzero((rho >= STRETCH_THRESHOLD) & free)[0]
+    sing_t, sing_joint = None, None
+    if hit.size:
+        k = int(hit[0])
+        if k > 0:  # interpolate the crossing between output points
+            r0, r1 = rho[k - 1], rho[k]
+            sing_t = float(t[k - 1] + (STRETCH_THRESHOLD - r0) / (r1 - r0) * (t[k] - t[k - 1]))
+        else:
+            sing_t = float(t[k])
+        dev = {j: abs(math.pi - float(s[f"{j}_angle"].iloc[k])) for j in ("ankle", "knee")}
+        sing_joint = min(dev, key=dev.get)
+    omega_all = s["body_angular_velocity"].to_numpy()
+    jump_k = int(np.argmax(np.diff(omega_all))) if omega_all.size > 1 else 0
+    peaks = {}
+    for j in JOINTS:
+        f = s[f"{j}_force"].to_numpy()
+        tq = s[f"{j}_torque"].to_numpy()
+        kf, kt = int(np.argmax(f)), int(np.argmax(np.abs(tq)))
+        peaks[j] = {"force_peak": float(f[kf]), "force_peak_time": float(t[kf]),
+                    "tension_peak": float(s[f"{j}_tension"].max()),
+                    "torque_peak": float(tq[kt]), "torque_peak_time": float(t[kt])}
+    omega = s["body_angular_velocity"].to_numpy()
+    angle = s["body_angle"].to_numpy()
+    kmin = int(np.argmin(angle))
+    summary = {
+        "status": result.status,
+        "message": result.message,
+        "regions": regions,
+        "transitions": transitions,
+        "slide_time": slide,
+        "lift_off_time": lift,
+        "lift_off_pallet_angle_deg": None if lift_angle is None else math.degrees(lift_angle),
+        "lift_off_before_vertical": None if lift_angle is None else lift_angle > math.pi / 2,
+        "recontact_time": recontact,
+        "legs_stretched_time": sing_t,
+        "legs_stretched_joint": sing_joint,
+        "max_leg_stretch": float(rho.max()),
+        "angular_velocity_jump_time": float(t[jump_k + 1]) if t.size > 1 else None,
+        "limit_events": limit_events,
+        "joints": peaks,
+        "body_angle_min_deg": float(math.degrees(angle[kmin])),
+        "body_angle_min_time": float(t[kmin]),
+        "final_body_angle_deg": float(math.degrees(angle[-1])),
+        "final_orientation_error_deg": float(math.degrees(angle[-1]) + 90.0),
+        "peak_body_angular_velocity": float(omega[np.argmax(np.abs(omega))]),
+        "peak_chain_force": float(np.abs(s["chain_force"]).max()),
+        "peak_drive_power": float(np.abs(s["drive_power"]).max()),
+        "max_residual_position": float(s["residual_position"].max()),
+        "max_residual_velocity": float(s["residual_velocity"].max()),
+        "max_drift_before_projection": result.counters["max_drift_position"],
+        "max_energy_error": float(np.abs(s["energy_error"]).max()),
+        "counters": dict(result.counters),
+        "pallet_stroke_initial": float(s["pallet_stroke"].iloc[0]),
+    }
+    return summary

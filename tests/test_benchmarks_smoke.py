@@ -1,0 +1,47 @@
+"""Smoke test of the benchmark scripts: they run and print JSON of the documented shape.
+
+Performance is measured by the benchmarks themselves, never asserted here.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+SETTING_KEYS = {"label", "method", "status", "tip_error_m", "max_reaction_error_N",
+                "rhs_evaluations", "time"}
+TIME_KEYS = {"median_s", "min_s", "max_s", "runs"}
+
+
+def test_chain4_quick_json():
+    proc = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "chain4.py"), "--quick", "--json", "--repeats", "3"],
+        capture_output=True, text=True, timeout=600, cwd=BENCHMARKS.parent,  # cold numba cache: ~70 s
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert {"benchmark", "machine", "settings_tried", "cheapest_1e-6", "tight_1e-10",
+            "fresh_process_s", "targets"} <= out.keys()
+    assert out["benchmark"] == "chain4"
+    assert out["machine"]["summary"]
+    assert out["settings_tried"]
+    for entry in out["settings_tried"]:
+        assert SETTING_KEYS <= entry.keys()
+        if entry["time"] is not None:
+            assert TIME_KEYS <= entry["time"].keys()
+            assert entry["time"]["runs"] == 3
+    for key, bound in (("cheapest_1e-6", 1e-6), ("tight_1e-10", 1e-10)):
+        best = out[key]  # None if no quick setting reached the bound
+        if best is None:
+            continue
+        assert best["tip_error_m"] <= bound
+        assert best["max_reaction_error_N"] is not None
+        assert best["rhs_evaluations"] > 0
+        assert TIME_KEYS <= best["time"].keys()
+    fresh = out["fresh_process_s"]
+    assert TIME_KEYS <= fresh.keys() and fresh["runs"] >= 1
+    assert {"cheapest_1e-6_s", "tight_1e-10_s", "fresh_process_s", "met"} <= out["targets"].keys()

@@ -1,0 +1,139 @@
+"""The paper's inverter and bird: kinematics against an independent solve of the paper's
+Eqs. 5-10, static sag against a hand calculation, energy balance, the paper's qualitative
+results, reproducibility from the written parameters, and every bad-input message."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from inversim.interfaces.cli import main
+from inversim.models.inverter import InverterParameters, run_inversion
+from inversim.models.parameters import ParameterError
+
+try:
+    from tests.reference import trolley_kinematics
+except ImportError:  # pragma: no cover
+    from reference import trolley_kinematics
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def default_run():
+    return run_inversion()
+
+
+def test_trolley_kinematics_matches_independent_solve(default_run):
+    s = default_run.series
+    for t in (0.0, 0.1, 0.3, 0.5, 0.8, 1.1, 1.4):
+        k = int(np.argmin(np.abs(s["t"].to_numpy() - t)))
+        tk = float(s["t"].iloc[k])
+        ref = trolley_kinematics.solve(tk)
+        front = np.array([s["front_roller_x"].iloc[k], s["front_roller_y"].iloc[k]])
+        back = np.array([s["back_roller_x"].iloc[k], s["back_roller_y"].iloc[k]])
+        assert np.linalg.norm(front - np.asarray(ref["P_f"])) < 1e-8, tk
+        assert np.linalg.norm(back - np.asarray(ref["P_b"])) < 1e-8, tk
+        dtheta = math.remainder(float(s["pallet_angle"].iloc[k]) - float(ref["theta_w"]),
+                                2 * math.pi)
+        assert abs(dtheta) < 1e-8, tk
+
+
+def test_static_sag_matches_hand_calculation():
+    # a long straight run; start from the paper's printed stroke and let damping settle it
+    run = run_inversion({"chain_start_x": "-300 mm", "duration": "0.5 s",
+                         "initial_pallet_stroke": "-14 mm", "b_p": "320 N*s/m"})
+    p = run.params
+    bird = p["body_mass"] + p["foot_mass"] + p["shank_mass"] + p["thigh_mass"]
+    hand = -(p["pallet_mass"] + bird) * G / p["k_p"]  # spring carries pallet and bird
+    stroke = run.series["pallet_stroke"].to_numpy()
+    assert abs(stroke[0] + 0.014) < 1e-8  # assembly keeps the machine (nearly) fixed
+    assert abs(stroke[-1] - hand) < 2e-6
+    assert abs(hand + 0.01092) < 1e-5  # about -11 mm, as the reconstruction notes say
+
+
+def test_energy_balance_closes(default_run):
+    s = default_run.series
+    eb = default_run.result.energy_balance()
+    scale = np.abs(eb["work_drive"]).max() + np.abs(eb["potential_gravity"] -
+                                                     eb["potential_gravity"].iloc[0]).max()
+    assert np.abs(s["energy_error"]).max() <= 1e-6 * scale
+
+
+def test_paper_qualitative_results(default_run):
+    sm, s = default_run.summary, default_run.series
+    assert sm["status"] == "success"
+    # regions 1 -> 2 -> 3 in that order
+    first = []
+    for r in sm["regions"]:
+        if r not in first:
+            first.append(r)
+    assert first[:3] == [1, 2, 3]
+    # lift-off before the pallet passes vertical
+    assert sm["lift_off_time"] is not None and sm["lift_off_pallet_angle_deg"] > 90.0
+    # the legs reach full stretch and the body's angular velocity rises suddenly then
+    t = s["t"].to_numpy()
+    w = s["body_angular_velocity"].to_numpy()
+    ts = sm["legs_stretched_time"]
+    assert ts is not None
+    before = w[(t > ts - 0.05) & (t < ts)].min()
+    after = w[(t >= ts) & (t < ts + 0.05)].max()
+    assert after - before > 5.0
+    # the body approaches -90 deg and swings back towards 0
+    angle = np.degrees(s["body_angle"].to_numpy())
+    k = int(np.argmin(angle[t < 1.0]))
+    assert angle[k] < -80.0
+    assert angle[k:].max() > angle[k] + 20.0
+    # drift held at round-off (the paper: 0.3 mm)
+    assert sm["max_residual_position"] <= 1e-9
+
+
+def test_written_parameters_reproduce_the_run(tmp_path, default_run):
+    path = tmp_path / "parameters.toml"
+    path.write_text(default_run.params.to_toml("round trip"))
+    again = run_inversion(InverterParameters(design_file=path))
+    for key in ("lift_off_time", "slide_time", "legs_stretched_time", "final_body_angle_deg"):
+        assert again.summary[key] == pytest.approx(default_run.summary[key], abs=1e-9), key
+
+
+@pytest.mark.parametrize("overrides,message", [
+    ({"track_semi_axis_z": 0.1}, r"unknown parameter 'track_semi_axis_z'"),
+    ({"e_x": "111 kg"}, r"track_semi_axis_x: unit 'kg' measures kg, but 'm'"),
+    ({"v_g": "fast"}, r"chain_speed: cannot read 'fast' as a quantity"),
+    ({"body_mass": -1.6}, r"body_mass \(m\) = -1.6 kg; it must be > 0 kg"),
+    ({"k_p": 0}, r"pallet_spring_stiffness \(k_p\) = 0 kN/m; it must be > 0"),
+    ({"d2": "100 mm", "d3": "200 mm"}, r"roller span d2 \+ d3 = 300 mm does not fit the turn"),
+    ({"d1": "20 mm"}, r"link_length d1 = 20 mm cannot reach the chain in the turn"),
+    ({"l1": "10 mm", "l2": "10 mm", "l3": "10 mm", "l4": "10 mm"},
+     r"the bird does not fit on the pallet"),
+    ({"chain_start_x": "10 mm"}, r"chain_start_x \(P_gX0\) = 10 mm; it must be <= 0 mm"),
+])
+def test_bad_input_messages(overrides, message):
+    with pytest.raises(ParameterError, match=message):
+        run_inversion(overrides)
+
+
+def test_cli_run_writes_everything(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", "--set", "duration=0.5s", "--no-figures", "--out", str(out)])
+    assert code == 0
+    for name in ("timeseries.parquet", "timeseries.csv", "summary.json", "parameters.toml",
+                 "events.txt", "assembly.txt"):
+        assert (out / name).stat().st_size > 0
+    text = capsys.readouterr().out
+    assert "regions in order" in text and "peak force" in text
+    # the written parameters reproduce the run through the CLI too
+    code = main(["run", str(out / "parameters.toml"), "--no-figures", "--out", str(out / "b")])
+    assert code == 0
+    a = (out / "summary.json").read_text()
+    b = (out / "b" / "summary.json").read_text()
+    assert a == b
+
+
+def test_cli_bad_input_exit_code(capsys):
+    assert main(["run", "--set", "e_x=3kg", "--no-figures"]) == 2
+    assert "track_semi_axis_x" in capsys.readouterr().err
+    assert main(["params", "--group", "bird"]) == 0
+    assert "foot_length" in capsys.readouterr().out

@@ -1,0 +1,299 @@
+"""Flock Monte Carlo: population draws, allometric scaling, flock statistics, CLI."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from inversim.analysis.evaluator import FunctionEvaluator
+from inversim.analysis.population import (
+    BIRD_PARAMETERS,
+    BODY_PARAMETERS,
+    LEG_LENGTH_PARAMETERS,
+    MASS_PARAMETERS,
+    PAPER_BIRD,
+    Population,
+    SexMixture,
+    parse_threshold,
+    run_flock,
+)
+
+G = 9.81
+
+
+def bird_model(
+    body_mass,
+    foot_mass,
+    shank_mass,
+    thigh_mass,
+    foot_length,
+    shank_length,
+    thigh_length,
+    hip_to_centre,
+    body_half_height,
+    body_half_length,
+    v_g=0.457,
+):
+    """Toy inverter: a 'hip force' from weight and speed, clean if the legs are short enough."""
+    if body_mass > 2.25:
+        raise ValueError("bird does not fit the shackle")
+    total = body_mass + foot_mass + shank_mass + thigh_mass
+    leg = foot_length + shank_length + thigh_length
+    return {
+        "hip_force_peak": total * G * (1.0 + v_g**2 / (G * 0.147)) * 1.5,
+        "reach": leg + hip_to_centre + body_half_length,
+        "clean_inversion": bool(leg < 0.262),
+        "status": "ok" if body_half_height < 0.0625 else "touched",
+    }
+
+
+def bird_evaluator():
+    units = {k: ("kg" if k.endswith("mass") else "m") for k in BIRD_PARAMETERS}
+    units["v_g"] = "m/s"
+    return FunctionEvaluator(
+        bird_model,
+        {**PAPER_BIRD.as_dict(), "v_g": 0.457},
+        units,
+        metric_units={"hip_force_peak": "N", "reach": "m"},
+    )
+
+
+def test_reference_bird_and_scaling_rule():
+    assert PAPER_BIRD.total_mass == pytest.approx(1.81)
+    pop = Population(2.0, 0.08)
+    assert pop.reference_weight == pytest.approx(1.81)
+    same = pop.scale([1.81]).iloc[0]
+    for k, v in PAPER_BIRD.as_dict().items():
+        assert same[k] == pytest.approx(v, rel=1e-12)
+    double = pop.scale([2 * 1.81]).iloc[0]
+    assert double["body_mass"] == pytest.approx(3.2)
+    assert double["shank_length"] == pytest.approx(0.090 * 2**0.4)
+    assert double["body_half_length"] == pytest.approx(0.097 * 2 ** (1 / 3))
+    assert double["hip_to_centre"] == pytest.approx(0.060 * 2 ** (1 / 3))
+
+
+def test_seeded_reproducibility():
+    pop = Population("2.2kg", "8%", length_cv=0.03)
+    a, b = pop.draw(300, seed=5), pop.draw(300, seed=5)
+    pd.testing.assert_frame_equal(a, b)
+    assert not np.array_equal(a["live_weight"], pop.draw(300, seed=6)["live_weight"])
+    assert list(a.columns) == ["bird", "live_weight", "scale", *BIRD_PARAMETERS]
+
+
+def test_weight_mean_and_cv_recovered():
+    n = 20_000
+    w = Population(2.2, 0.08).draw(n, seed=1)["live_weight"].to_numpy()
+    assert w.mean() == pytest.approx(2.2, abs=4 * 0.176 / math.sqrt(n))
+    assert w.std(ddof=1) / w.mean() == pytest.approx(0.08, rel=0.03)
+    assert w.min() >= 2.2 * (1 - 4 * 0.08) - 1e-12
+
+
+def test_mixture_proportions_and_components():
+    sexes = SexMixture(proportions=(0.3, 0.7), means=("1.8kg", "2.1kg"), cvs=(0.05, 0.1))
+    birds = Population(sexes=sexes).draw(20_000, seed=2)
+    share = (birds["sex"] == "female").mean()
+    assert share == pytest.approx(0.3, abs=4 * math.sqrt(0.21 / 20_000))
+    for label, mean, cv in (("female", 1.8, 0.05), ("male", 2.1, 0.1)):
+        w = birds.loc[birds["sex"] == label, "live_weight"]
+        assert w.mean() == pytest.approx(mean, rel=0.005)
+        assert w.std() / w.mean() == pytest.approx(cv, rel=0.05)
+    assert sexes.mean == pytest.approx(0.3 * 1.8 + 0.7 * 2.1)
+
+
+@pytest.mark.parametrize("length_cv", [0.0, 0.04])
+def test_scaling_exponents_recovered_by_log_log_fit(length_cv):
+    birds = Population(2.2, 0.10, length_cv=length_cv).draw(5000, seed=3)
+    lw = np.log(birds["live_weight"])
+    tol = 1e-9 if length_cv == 0 else 0.03
+    for names, exponent in (
+        (MASS_PARAMETERS, 1.0),
+        (LEG_LENGTH_PARAMETERS, 0.4),
+        (BODY_PARAMETERS, 1 / 3),
+    ):
+        for k in names:
+            slope = np.polyfit(lw, np.log(birds[k]), 1)[0]
+            assert slope == pytest.approx(exponent, abs=1e-9 if k in MASS_PARAMETERS else tol), k
+    if length_cv:
+        resid = np.log(birds["shank_length"]) - 0.4 * np.log(birds["scale"]) - np.log(0.090)
+        assert np.exp(resid).std() == pytest.approx(length_cv, rel=0.1)
+        assert np.exp(resid).mean() == pytest.approx(1.0, abs=3e-3)
+
+
+def test_run_flock_statistics_against_direct_computation(tmp_path):
+    ev = bird_evaluator()
+    pop = Population(2.2, 0.10)
+    res = run_flock(
+        ev,
+        pop,
+        400,
+        seed=4,
+        thresholds={"hip_force_peak": "45N", "reach": 0.36},
+        workers=1,
+        progress=False,
+        out_dir=tmp_path,
+    )
+    birds = pop.draw(400, seed=4)
+    direct = []
+    for r in birds.to_dict("records"):
+        try:
+            direct.append(bird_model(**{k: r[k] for k in BIRD_PARAMETERS}))
+        except ValueError:
+            direct.append(None)
+    ok = np.array([d is not None for d in direct])
+    assert res.n_failed == int((~ok).sum()) > 0
+    force = np.array([d["hip_force_peak"] for d in direct if d])
+    np.testing.assert_allclose(
+        res.percentiles.loc["hip_force_peak", ["p5", "p25", "p50", "p75", "p95", "max"]],
+        [*np.percentile(force, [5, 25, 50, 75, 95]), force.max()],
+    )
+    assert res.percentiles.loc["hip_force_peak", "n"] == ok.sum()
+    exc = res.exceedance.set_index("metric")
+    assert exc.loc["hip_force_peak", "limit"] == 45.0
+    assert exc.loc["hip_force_peak", "fraction_over"] == pytest.approx(np.mean(force > 45.0))
+    clean = np.array(
+        [d is not None and d["clean_inversion"] and d["status"] == "ok" for d in direct]
+    )
+    assert res.fraction_not_clean == pytest.approx(1 - clean.mean())
+    assert 0 < res.fraction_not_clean < 1
+    np.testing.assert_array_equal(res.table["clean"], clean)
+    np.testing.assert_allclose(res.table["live_weight"], birds["live_weight"])
+    for name in (
+        "flock.parquet",
+        "flock.csv",
+        "percentiles.csv",
+        "exceedance.csv",
+        "flock_summary.json",
+        "sweep/manifest.json",
+    ):
+        assert (tmp_path / name).exists(), name
+    text = res.summary()
+    assert "400 birds" in text and "hip_force_peak > 45 N" in text
+
+
+def test_flock_bad_input():
+    ev = bird_evaluator()
+    with pytest.raises(ValueError, match="n: the number of birds must be an integer >= 1"):
+        Population(2.2, 0.08).draw(0)
+    with pytest.raises(ValueError, match="cv must be in"):
+        Population(2.2, -0.1)
+    with pytest.raises(ValueError, match="mean_live_weight: unit 'm'"):
+        Population("2.2m", 0.08)
+    with pytest.raises(ValueError, match="either mean_live_weight and cv, or sexes"):
+        Population(2.2, 0.08, sexes=SexMixture())
+    with pytest.raises(ValueError, match="no bird parameter 'foot_mass'"):
+        run_flock(
+            FunctionEvaluator(lambda body_mass: 1.0, {"body_mass": 1.6}),
+            Population(2.2, 0.08),
+            5,
+            progress=False,
+        )
+    with pytest.raises(ValueError, match="unknown or non-numeric metric 'knee_force'"):
+        run_flock(
+            ev, Population(2.2, 0.08), 5, thresholds={"knee_force": 3.0}, workers=1, progress=False
+        )
+    with pytest.raises(ValueError, match="hip_force_peak: unit 'mm'"):
+        run_flock(
+            ev,
+            Population(2.2, 0.08),
+            5,
+            thresholds={"hip_force_peak": "3mm"},
+            workers=1,
+            progress=False,
+        )
+    assert parse_threshold("hip_force_peak=0.05kN") == ("hip_force_peak", 50.0)
+    assert parse_threshold("reach>370mm", {"reach": "m"}) == ("reach", pytest.approx(0.37))
+    with pytest.raises(ValueError, match="hip_force_peak: unknown unit 'lbf'"):
+        parse_threshold("hip_force_peak=50lbf")
+
+
+def test_flock_figures_and_cli(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+    from inversim.interfaces.plots.sensitivity import plot_flock_histograms, plot_flock_percentiles
+
+    ev = bird_evaluator()
+    out = tmp_path / "flock"
+    code = main(
+        [
+            "flock",
+            "--n",
+            "60",
+            "--mean-weight",
+            "2.2kg",
+            "--cv",
+            "0.08",
+            "--threshold",
+            "hip_force_peak=45N",
+            "--workers",
+            "1",
+            "--progress",
+            "never",
+            "--set",
+            "v_g=0.5m/s",
+            "--out",
+            str(out),
+        ],
+        evaluator=ev,
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "60 birds" in text and "hip_force_peak > 45 N" in text
+    assert (out / "figures" / "flock-histograms.png").exists()
+    assert (out / "figures" / "flock-percentiles.png").exists()
+    code = main(
+        [
+            "flock",
+            "--n",
+            "40",
+            "--sex",
+            "female:0.5:1.8kg:0.06",
+            "--sex",
+            "male:0.5:2.1kg:8%",
+            "--workers",
+            "1",
+            "--progress",
+            "never",
+            "--no-figures",
+            "--out",
+            str(tmp_path / "mix"),
+        ],
+        evaluator=ev,
+    )
+    assert code == 0
+    table = pd.read_csv(tmp_path / "mix" / "flock.csv")
+    assert set(table["sex"]) == {"female", "male"}
+    assert (
+        main(
+            [
+                "flock",
+                "--n",
+                "0",
+                "--mean-weight",
+                "2kg",
+                "--cv",
+                "0.05",
+                "--out",
+                str(tmp_path / "bad"),
+            ],
+            evaluator=ev,
+        )
+        == 2
+    )
+    assert "n: the number of birds" in capsys.readouterr().err
+    res = run_flock(
+        ev,
+        Population(2.2, 0.1),
+        80,
+        seed=1,
+        thresholds={"hip_force_peak": 45.0},
+        workers=1,
+        progress=False,
+    )
+    fig = plot_flock_histograms(res, ["hip_force_peak", "reach"], path=tmp_path / "h.png")
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "hip_force_peak [N]" and fig.axes[1].get_xlabel() == "reach [mm]"
+    assert any("limit 45 N" in t.get_text() for t in ax.get_legend().get_texts())
+    fig = plot_flock_percentiles(res, path=tmp_path / "p.svg")
+    assert (tmp_path / "h.png").exists() and (tmp_path / "p.svg").exists()

@@ -1,0 +1,281 @@
+"""Local and global sensitivity against analytic references."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from inversim.analysis.evaluator import FunctionEvaluator, IshigamiEvaluator
+from inversim.analysis.sensitivity import (
+    FailedRunsError,
+    default_bounds,
+    local_sensitivity,
+    morris,
+    sobol,
+)
+
+
+def power(p, q, a=2.5, k=1.0):
+    return {"y": a * p**k, "z": q * p, "status": "ok"}
+
+
+def smooth(p, q):
+    return {"y": math.exp(-p) * math.sin(3 * p) + q**2, "status": "ok"}
+
+
+def steps(p, jump_at=1.003):
+    return {
+        "step": 1.0 if p > jump_at else 0.0,
+        "bowl": (p - 1.0) ** 2 + 1.0,
+        "kink": abs(p - 1.0) + 2.0,
+        "status": "ok",
+    }
+
+
+def regime(p, q):
+    return {"y": p**2 + q, "regions": "1-2-3" if p < 1.002 else "1-3", "status": "ok"}
+
+
+def fragile(p, q):
+    if p > 1.007:
+        raise RuntimeError("solver failure")
+    return {"y": p * q, "status": "ok"}
+
+
+def screening(x1, x2, x3, x4):
+    return {"y": x1 + 2.0 * x2**2 + math.sin(3 * x3) + 0.0 * x4, "status": "ok"}
+
+
+def sometimes_fails(x1, x2, x3, x4):
+    if x1 > 0.9 and x2 > 0.8:
+        raise ValueError("impossible design")
+    return screening(x1, x2, x3, x4)
+
+
+def ev_power(k):
+    return FunctionEvaluator(power, {"p": 1.7, "q": 0.0, "a": 2.5, "k": k})
+
+
+@pytest.mark.parametrize("k", [-1.5, 0.5, 1.0, 2.0, 3.0, 4.7])
+def test_power_law_gives_exactly_k(k):
+    df = local_sensitivity(ev_power(k), ["p"], metrics=["y"])
+    row = df.iloc[0]
+    assert row["kind"] == "normalized" and not row["discontinuous"]
+    assert row["S"] == pytest.approx(k, abs=1e-7)
+    # error estimate |D(h) - D(h/2)| vs the analytic leading term (3/4)|y'''| h^2 / 6
+    p0, h = 1.7, 1.7e-2
+    y3 = 2.5 * k * (k - 1) * (k - 2) * p0 ** (k - 3)
+    expected = 0.75 * abs(y3) * h**2 / 6
+    assert row["dydp_error"] == pytest.approx(expected, rel=0.02, abs=1e-9)
+    assert row["S_error"] == pytest.approx(row["dydp_error"] * p0 / (2.5 * p0**k))
+
+
+def test_known_function_against_analytic_derivative():
+    ev = FunctionEvaluator(smooth, {"p": 0.7, "q": 1.3})
+    df = local_sensitivity(ev, ["p", "q"], rel_step=2e-2).set_index("parameter")
+    p, q = 0.7, 1.3
+    y0 = math.exp(-p) * math.sin(3 * p) + q**2
+    dydp = math.exp(-p) * (3 * math.cos(3 * p) - math.sin(3 * p))
+    assert df.loc["p", "dydp"] == pytest.approx(dydp, rel=1e-7)
+    assert df.loc["q", "dydp"] == pytest.approx(2 * q, rel=1e-9)
+    assert df.loc["p", "S"] == pytest.approx(dydp * p / y0, rel=1e-7)
+    # the reported error estimate bounds the true error of the h/2 central difference
+    assert abs(df.loc["p", "dydp_h2"] - dydp) <= df.loc["p", "dydp_error"]
+    assert abs(df.loc["p", "dydp_h"] - dydp) > abs(df.loc["p", "dydp"] - dydp)
+    assert not df["discontinuous"].any()
+
+
+@pytest.mark.parametrize("jump_at", [1.003, 1.0075, 0.996])
+def test_step_function_is_flagged(jump_at):
+    ev = FunctionEvaluator(steps, {"p": 1.0, "jump_at": jump_at})
+    df = local_sensitivity(ev, ["p"]).set_index("metric")
+    assert df.loc["step", "discontinuous"]
+    assert "jump" in df.loc["step", "reason"]
+    assert "not a derivative" in df.loc["step", "note"]
+    assert df.loc["kink", "discontinuous"] and "kink" in df.loc["kink", "reason"]
+    # a smooth minimum is not a discontinuity
+    assert not df.loc["bowl", "discontinuous"]
+    assert df.loc["bowl", "S"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_categorical_change_and_failed_run_flag_numeric_metrics():
+    df = local_sensitivity(FunctionEvaluator(regime, {"p": 1.0, "q": 0.5}), ["p", "q"])
+    df = df.set_index("parameter")
+    assert df.loc["p", "discontinuous"]
+    assert "regions changes inside the step ('1-2-3' at the base, '1-3'" in df.loc["p", "reason"]
+    assert not df.loc["q", "discontinuous"]
+    assert df.loc["q", "S"] == pytest.approx(0.5 / 1.5, rel=1e-9)
+    df = local_sensitivity(FunctionEvaluator(fragile, {"p": 1.0, "q": 2.0}), ["p", "q"])
+    df = df.set_index("parameter")
+    assert df.loc["p", "discontinuous"]
+    assert "run failed at p = 1.01: RuntimeError: solver failure" in df.loc["p", "reason"]
+    assert math.isnan(df.loc["p", "sensitivity"])
+    assert df.loc["q", "S"] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_categorical_metric_requested_explicitly():
+    df = local_sensitivity(
+        FunctionEvaluator(regime, {"p": 1.0, "q": 0.5}), ["p"], metrics=["regions", "y"]
+    ).set_index("metric")
+    assert df.loc["regions", "kind"] == "categorical" and df.loc["regions", "discontinuous"]
+
+
+def test_zero_base_value_reports_absolute_derivative():
+    ev = FunctionEvaluator(power, {"p": 2.0, "q": 0.0})
+    df = local_sensitivity(ev, ["q"], metrics=["z"], abs_step=1e-3).iloc[0]
+    assert df["kind"] == "absolute" and math.isnan(df["S"])
+    assert df["sensitivity"] == pytest.approx(2.0, rel=1e-12)  # dz/dq = p
+    assert "base value of q is 0" in df["note"] and "absolute derivative" in df["note"]
+
+
+def test_local_bad_input():
+    ev = ev_power(2.0)
+    with pytest.raises(ValueError, match="unknown parameter 'r'"):
+        local_sensitivity(ev, ["r"])
+    with pytest.raises(ValueError, match="unknown metric 'w'"):
+        local_sensitivity(ev, ["p"], metrics=["w"])
+    with pytest.raises(ValueError, match="rel_step of p must be in"):
+        local_sensitivity(ev, ["p"], rel_step=0.0)
+    with pytest.raises(ValueError, match="parameters: at least one"):
+        local_sensitivity(ev, [])
+    with pytest.raises(ValueError, match="base value is 0"):
+        default_bounds(ev, ["q"])
+
+
+def test_sobol_ishigami_against_analytic_indices():
+    ev = IshigamiEvaluator()
+    ref = ev.analytic_indices()
+    assert ref["S1"]["x1"] == pytest.approx(0.3139, abs=1e-4)
+    assert ref["ST"]["x3"] == pytest.approx(0.2437, abs=1e-4)
+    df = sobol(ev, ev.bounds(), 1024, seed=0, workers=2, progress=False).set_index("parameter")
+    assert df.attrs["n_runs"] == 1024 * 5 and df.attrs["n_failed"] == 0
+    for p in ("x1", "x2", "x3"):
+        for idx in ("S1", "ST"):
+            conf = df.loc[p, f"{idx}_conf"]
+            assert 0 < conf < 0.1  # modest N, but informative intervals
+            assert abs(df.loc[p, idx] - ref[idx][p]) <= conf, (p, idx)
+
+
+def test_morris_ranks_the_inert_parameter_last():
+    ev = FunctionEvaluator(screening, {f"x{i}": 0.5 for i in range(1, 5)})
+    bounds = {f"x{i}": (0.0, 1.0) for i in range(1, 5)}
+    df = morris(ev, bounds, trajectories=20, levels=4, seed=3, workers=1, progress=False)
+    df = df.set_index("parameter")
+    assert df.loc["x4", "rank"] == 4
+    assert df.loc["x4", "mu_star"] == pytest.approx(0.0, abs=1e-12)
+    assert df.loc["x1", "mu_star"] == pytest.approx(1.0, rel=1e-9)  # linear: |EE| = 1 exactly
+    assert df.loc["x1", "sigma"] == pytest.approx(0.0, abs=1e-9)
+    assert df.loc["x2", "sigma"] > 0.1  # quadratic: effects vary
+    assert df.attrs["n_runs"] == 20 * 5
+
+
+def test_global_methods_with_failed_runs():
+    ev = FunctionEvaluator(sometimes_fails, {f"x{i}": 0.5 for i in range(1, 5)})
+    bounds = {f"x{i}": (0.0, 1.0) for i in range(1, 5)}
+    with pytest.warns(UserWarning, match="trajectories excluded"):
+        df = morris(ev, bounds, trajectories=30, seed=1, workers=1, progress=False)
+    assert df.attrs["n_failed"] > 0
+    assert (df["n_excluded"] > 0).all() and (df["n_trajectories"] + df["n_excluded"] == 30).all()
+    assert df.set_index("parameter").loc["x4", "rank"] == 4
+    with pytest.raises(FailedRunsError, match="runs failed.*impossible design"):
+        sobol(ev, bounds, 64, seed=1, workers=1, progress=False, on_failure="raise")
+    with pytest.warns(UserWarning, match="base samples excluded"):
+        df = sobol(ev, bounds, 64, seed=1, workers=1, progress=False)
+    assert (df["n_base"] < 64).all()
+
+
+def test_global_bad_input():
+    ev = IshigamiEvaluator()
+    with pytest.raises(ValueError, match="x1: empty range"):
+        sobol(ev, {"x1": (1.0, 1.0)}, 64, progress=False)
+    with pytest.raises(ValueError, match="unknown parameter 'x9'"):
+        morris(ev, {"x9": (0.0, 1.0)}, progress=False)
+    with pytest.raises(ValueError, match="n must be an integer >= 2"):
+        sobol(ev, ev.bounds(), 0, progress=False)
+    with pytest.raises(ValueError, match="levels must be even"):
+        morris(ev, ev.bounds(), levels=5, progress=False)
+
+
+def test_sensitivity_figures(tmp_path):
+    from matplotlib.figure import Figure
+
+    from inversim.interfaces.plots.sensitivity import plot_morris, plot_sobol, plot_tornado
+
+    ev = FunctionEvaluator(steps, {"p": 1.0, "jump_at": 1.003})
+    ev2 = FunctionEvaluator(smooth, {"p": 0.7, "q": 1.3})
+    loc = pd.concat([local_sensitivity(ev, ["p"]), local_sensitivity(ev2, ["p", "q"])])
+    fig = plot_tornado(loc[loc["metric"] == "y"], path=tmp_path / "t.png")
+    assert isinstance(fig, Figure) and (tmp_path / "t.png").stat().st_size > 1000
+    fig = plot_tornado(loc, "step")
+    assert [b.get_hatch() for b in fig.axes[0].patches[:1]] == ["///"]
+    bounds = {f"x{i}": (0.0, 1.0) for i in range(1, 5)}
+    ev3 = FunctionEvaluator(screening, {f"x{i}": 0.5 for i in range(1, 5)})
+    m = morris(ev3, bounds, trajectories=8, seed=0, workers=1, progress=False)
+    plot_morris(m, path=tmp_path / "m.svg")
+    s = sobol(
+        IshigamiEvaluator(), IshigamiEvaluator().bounds(), 64, seed=0, workers=1, progress=False
+    )
+    fig = plot_sobol(s, path=tmp_path / "s.png")
+    assert (tmp_path / "m.svg").exists() and (tmp_path / "s.png").exists()
+    assert fig.axes[0].get_ylabel() == "Sobol index"
+
+
+def test_cli_sensitivity_local_and_global(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+
+    ev = FunctionEvaluator(screening, {f"x{i}": 0.5 for i in range(1, 5)})
+    assert (
+        main(
+            [
+                "sensitivity",
+                "--param",
+                "x1",
+                "--param",
+                "x2",
+                "--out",
+                str(tmp_path / "l"),
+                "--progress",
+                "never",
+            ],
+            evaluator=ev,
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    assert "local sensitivity of 1 metrics to 2 parameters" in out
+    local = pd.read_csv(tmp_path / "l" / "local_sensitivity.csv").set_index("parameter")
+    assert local.loc["x2", "S"] == pytest.approx(4 * 0.25 / (0.5 + 0.5 + math.sin(1.5)), rel=1e-7)
+    assert (tmp_path / "l" / "figures" / "tornado-y.png").exists()
+    assert (
+        main(
+            [
+                "sensitivity",
+                "--param",
+                "x1=0:1",
+                "--param",
+                "x4=0:1",
+                "--param",
+                "x2",
+                "--morris",
+                "--trajectories",
+                "6",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path / "m"),
+                "--progress",
+                "never",
+            ],
+            evaluator=ev,
+        )
+        == 0
+    )
+    morris_df = pd.read_csv(tmp_path / "m" / "morris.csv").set_index("parameter")
+    assert morris_df.loc["x4", "rank"] == 3
+    assert "morris: 24 runs over x1, x4, x2" in capsys.readouterr().out
+    assert (
+        main(["sensitivity", "--param", "x1=0:1", "--out", str(tmp_path / "x")], evaluator=ev) == 2
+    )
+    assert "local sensitivity takes --param NAME" in capsys.readouterr().err

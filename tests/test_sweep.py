@@ -1,0 +1,466 @@
+"""Sweeps: specifications, text parsing, result tables, failures, resuming, outputs, CLI."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from inversim.analysis.evaluator import FunctionEvaluator
+from inversim.analysis.sweep import (
+    Grid,
+    ListSpec,
+    LogNormal,
+    Normal,
+    Sample,
+    Uniform,
+    load_sweep,
+    parse_bounds,
+    parse_set,
+    parse_vary,
+    run_sweep,
+    spec_from_vary,
+)
+
+# ---------------------------------------------------------------------------------------------
+# toy models (module level, so that worker processes can unpickle them)
+
+CALLS: list[float] = []
+INTERRUPT = {"at": None}
+
+
+def toy(e_x, v_g, k_p):
+    """A toy model with every metric type; fails for 'impossible' designs (e_x > 0.125)."""
+    if e_x > 0.125:
+        raise ValueError(f"impossible geometry: e_x = {e_x:.3f} m exceeds the track")
+    return {
+        "peak": e_x * v_g**2 * k_p,
+        "count": int(round(1000 * e_x)),
+        "lifted": bool(v_g > 0.45),
+        "regions": "1-2-3" if e_x < 0.115 else "1-3",
+        "status": "ok",
+    }
+
+
+def counted(a, b):
+    CALLS.append(a)
+    if INTERRUPT["at"] is not None and a == INTERRUPT["at"]:
+        raise KeyboardInterrupt
+    return {"y": a * 10 + b, "status": "ok"}
+
+
+def toy_evaluator() -> FunctionEvaluator:
+    return FunctionEvaluator(
+        toy,
+        {"e_x": 0.111, "v_g": 0.457, "k_p": 4680.0},
+        {"e_x": "m", "v_g": "m/s", "k_p": "N/m"},
+        metric_units={"peak": "N"},
+    )
+
+
+def counted_evaluator() -> FunctionEvaluator:
+    return FunctionEvaluator(counted, {"a": 0.0, "b": 0.5})
+
+
+def _direct(ev, overrides):
+    """The independent reference: one plain call of the evaluator."""
+    try:
+        return ev(overrides), None
+    except Exception as exc:
+        return None, f"{type(exc).__name__}: {exc}"
+
+
+# ---------------------------------------------------------------------------------------------
+# tables
+
+
+def test_grid_rows_equal_single_calls():
+    ev = toy_evaluator()
+    spec = Grid({"e_x": [0.10, 0.11, 0.12, 0.13], "v_g": [0.3, 0.5]})
+    res = run_sweep(ev, spec, workers=1, progress=False, base={"k_p": 5000.0})
+    t = res.table
+    assert list(t["run_id"]) == list(range(8))
+    assert list(t.columns[:3]) == ["run_id", "e_x", "v_g"]
+    assert {"peak", "count", "lifted", "regions", "status", "error", "ok"} <= set(t.columns)
+    for (e, v), (_, row) in zip(
+        [(e, v) for e in spec.axes["e_x"] for v in spec.axes["v_g"]], t.iterrows(), strict=True
+    ):
+        assert row["e_x"] == e and row["v_g"] == v
+        metrics, error = _direct(ev, {"e_x": e, "v_g": v, "k_p": 5000.0})
+        if error is None:
+            assert row["ok"] and row["error"] is None
+            for k, val in metrics.items():
+                assert row[k] == val, k
+        else:
+            assert not row["ok"]
+            assert row["error"] == error
+            assert math.isnan(row["peak"])
+
+
+def test_failed_run_recorded_and_others_complete():
+    ev = toy_evaluator()
+    res = run_sweep(ev, Grid({"e_x": [0.11, 0.13, 0.12]}), workers=1, progress=False)
+    t = res.table
+    assert list(t["ok"]) == [True, False, True]
+    assert t.loc[1, "error"].startswith("ValueError: impossible geometry")
+    assert res.n_failed == 1 and list(res.failed["run_id"]) == [1]
+    assert t.loc[0, "peak"] == pytest.approx(0.11 * 0.457**2 * 4680.0)
+    assert t.loc[2, "peak"] == pytest.approx(0.12 * 0.457**2 * 4680.0)
+    assert "1 failed" in res.summary()
+
+
+def test_grid_to_xarray_dims_coords_values():
+    ev = toy_evaluator()
+    ex, vg = [0.10, 0.11, 0.12, 0.13], [0.3, 0.4, 0.5]
+    res = run_sweep(ev, Grid({"e_x": ex, "v_g": vg}), workers=1, progress=False)
+    ds = res.to_xarray()
+    assert ds["peak"].dims == ("e_x", "v_g")
+    assert ds.sizes == {"e_x": 4, "v_g": 3}
+    np.testing.assert_array_equal(ds["e_x"].values, ex)
+    np.testing.assert_array_equal(ds["v_g"].values, vg)
+    assert ds["e_x"].attrs["units"] == "m"
+    for e in ex:
+        for v in vg:
+            cell = ds.sel(e_x=e, v_g=v)
+            metrics, error = _direct(ev, {"e_x": e, "v_g": v})
+            if error:
+                assert np.isnan(cell["peak"]) and not bool(cell["ok"])
+                assert np.isnan(cell["lifted"])  # bool metric with failures: float with NaN
+            else:
+                assert float(cell["peak"]) == pytest.approx(metrics["peak"])
+                assert str(cell["regions"].values) == metrics["regions"]
+
+
+def test_sample_lhs_stratified_seeded_and_transformed():
+    from scipy import stats
+
+    dists = {"e_x": Uniform(0.1, 0.13), "k_p": Normal(4680.0, 200.0)}
+    s1 = Sample(dists, 50, method="lhs", seed=3)
+    s2 = Sample(dists, 50, method="lhs", seed=3)
+    np.testing.assert_array_equal(s1.values(), s2.values())
+    assert not np.array_equal(s1.values(), Sample(dists, 50, seed=4).values())
+    u = s1.unit_points()
+    for j in range(2):  # Latin hypercube: exactly one point in each of the n strata
+        assert sorted(np.floor(u[:, j] * 50).astype(int)) == list(range(50))
+    v = s1.values()
+    np.testing.assert_allclose(v[:, 0], 0.1 + 0.03 * u[:, 0])
+    np.testing.assert_allclose(v[:, 1], stats.norm(4680, 200).ppf(u[:, 1]))
+    rnd = Sample(dists, 4000, method="random", seed=1).values()
+    assert rnd[:, 1].mean() == pytest.approx(4680, abs=4 * 200 / math.sqrt(4000))
+
+
+def test_distributions_truncation_and_lognormal():
+    from scipy import stats
+
+    u = np.linspace(0.001, 0.999, 999)
+    x = Normal(0.0, 1.0, lower=-0.5, upper=2.0).ppf(u)
+    assert x.min() >= -0.5 and x.max() <= 2.0
+    ref = stats.truncnorm(-0.5, 2.0).ppf(u)
+    np.testing.assert_allclose(x, ref, atol=1e-9)
+    ln = LogNormal(2.0, 0.1)
+    assert ln.ppf(0.5) == pytest.approx(2.0)
+    m = LogNormal.from_mean_sd(2.2, 0.176)
+    draws = m.ppf(np.random.default_rng(0).random(200_000))
+    assert draws.mean() == pytest.approx(2.2, rel=2e-3)
+    assert draws.std() / draws.mean() == pytest.approx(0.08, rel=2e-2)
+    with pytest.raises(ValueError, match="lo must be < hi"):
+        Uniform(1.0, 1.0)
+    with pytest.raises(ValueError, match="sd must be > 0"):
+        Normal(1.0, 0.0)
+
+
+def test_list_spec_fills_missing_parameters_with_base_or_default():
+    ev = toy_evaluator()
+    res = run_sweep(
+        ev,
+        ListSpec([{"e_x": 0.10}, {"v_g": 0.3}, {}]),
+        workers=1,
+        progress=False,
+        base={"v_g": 0.4},
+    )
+    t = res.table
+    assert list(t["e_x"]) == [0.10, 0.111, 0.111]
+    assert list(t["v_g"]) == [0.4, 0.3, 0.4]
+    assert t.loc[1, "peak"] == pytest.approx(0.111 * 0.3**2 * 4680.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# text parsing and bad input
+
+
+def test_parse_vary_forms():
+    ev = toy_evaluator()
+    name, v = parse_vary("e_x=100mm:130mm:16", ev)
+    assert name == "e_x"
+    np.testing.assert_allclose(v, np.linspace(0.1, 0.13, 16))
+    np.testing.assert_allclose(parse_vary("v_g=0.3,0.4,0.5", ev)[1], [0.3, 0.4, 0.5])
+    np.testing.assert_allclose(parse_vary("v_g=300mm/s", ev)[1], [0.3])
+    assert parse_vary("e_x=100mm:130mm", ev)[1] == Uniform(0.1, 0.13)
+    d = parse_vary("k_p=normal(4.68kN/m, 0.2kN/m)", ev)[1]
+    assert d == Normal(4680.0, 200.0)
+    d = parse_vary("k_p=normal(4.68kN/m,0.2kN/m, lo=4kN/m, hi=5kN/m)", ev)[1]
+    assert (d.lower, d.upper) == (4000.0, 5000.0)
+    assert parse_vary("k_p=uniform(4kN/m,5kN/m)", ev)[1] == Uniform(4000.0, 5000.0)
+    d = parse_vary("k_p=lognormal(4.68kN/m, 5%)", ev)[1]
+    assert d.median == 4680.0 and d.cv == pytest.approx(0.05)
+    d = parse_vary("k_p=lognormal(mean=4.68kN/m, sd=0.2kN/m)", ev)[1]
+    assert d.mean == pytest.approx(4680.0)
+    assert parse_set("k_p=4.68kN/m", ev) == ("k_p", 4680.0)
+    assert parse_bounds("e_x=100mm:130mm:4", ev) == ("e_x", (0.1, 0.13))
+    assert parse_bounds("e_x", ev) == ("e_x", None)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("e_y=100mm:130mm:16", "unknown parameter 'e_y'"),
+        ("e_x=100kg:130mm:16", "e_x"),
+        ("e_x=100 furlongs", "e_x"),
+        ("e_x=100mm:100mm:5", "e_x: empty range"),
+        ("e_x=100mm:130mm:0", "e_x: the number of points must be >= 1"),
+        ("e_x=100mm:130mm:many", "e_x: the number of points"),
+        ("e_x=100mm:130mm:1", "e_x: one point cannot span"),
+        ("e_x", "NAME=START:STOP:COUNT"),
+        ("k_p=gamma(1,2)", "k_p: unknown distribution 'gamma'"),
+        ("k_p=normal(4.68kN/m)", "k_p: normal takes"),
+        ("k_p=normal(4.68kN/m, 0kN/m)", "sd must be > 0"),
+    ],
+)
+def test_parse_vary_errors_name_the_parameter(text, match):
+    with pytest.raises(ValueError, match=match):
+        parse_vary(text, toy_evaluator())
+
+
+def test_bad_specs_and_arguments():
+    ev = toy_evaluator()
+    with pytest.raises(ValueError, match="n: the number of samples must be an integer >= 1"):
+        Sample({"e_x": Uniform(0.1, 0.2)}, 0)
+    with pytest.raises(ValueError, match="e_x: a grid axis needs at least one value"):
+        Grid({"e_x": []})
+    with pytest.raises(ValueError, match="e_x: grid axis has repeated values"):
+        Grid({"e_x": [0.1, 0.1]})
+    with pytest.raises(ValueError, match="unknown parameter 'd_9'"):
+        run_sweep(ev, Grid({"d_9": [1.0]}), workers=1, progress=False)
+    with pytest.raises(ValueError, match="unknown parameter 'zz'"):
+        run_sweep(ev, Grid({"e_x": [0.1]}), workers=1, progress=False, base={"zz": 1.0})
+    with pytest.raises(ValueError, match="ListSpec: at least one run"):
+        ListSpec([])
+    with pytest.raises(ValueError, match="chunk_size"):
+        run_sweep(ev, Grid({"e_x": [0.1]}), workers=1, progress=False, chunk_size=0)
+    with pytest.raises(ValueError, match="workers must be >= 1"):
+        run_sweep(ev, Grid({"e_x": [0.1]}), workers=0, progress=False)
+    with pytest.raises(ValueError, match="e_x: a distribution"):
+        spec_from_vary([("e_x", Uniform(0.1, 0.2))])
+    with pytest.raises(ValueError, match="n: sampling needs"):
+        spec_from_vary([("e_x", Uniform(0.1, 0.2))], sample="lhs")
+    spec, const = spec_from_vary(
+        [("e_x", np.array([0.1, 0.12, 0.13])), ("v_g", np.array([0.4]))], "lhs", 10, 1
+    )
+    assert spec.distributions["e_x"] == Uniform(0.1, 0.13) and const == {"v_g": 0.4}
+
+
+# ---------------------------------------------------------------------------------------------
+# on disk: outputs, manifest, resuming
+
+
+def test_outputs_and_manifest(tmp_path):
+    ev = toy_evaluator()
+    spec = Grid({"e_x": [0.10, 0.12, 0.13], "v_g": [0.3, 0.5]})
+    res = run_sweep(ev, spec, out_dir=tmp_path, workers=1, progress=False, chunk_size=2)
+    chunks = sorted(p.name for p in (tmp_path / "chunks").iterdir())
+    assert chunks == ["chunk-000000.parquet", "chunk-000001.parquet", "chunk-000002.parquet"]
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert man["status"] == "complete" and man["n_runs"] == 6 and man["chunk_size"] == 2
+    assert man["spec"]["axes"] == {"e_x": [0.10, 0.12, 0.13], "v_g": [0.3, 0.5]}
+    assert len(man["hash"]) == 64 and man["n_failed"] == 2
+    from_parquet = pd.read_parquet(tmp_path / "results.parquet")
+    pd.testing.assert_series_equal(from_parquet["peak"], res.table["peak"])
+    assert len(pd.read_csv(tmp_path / "results.csv")) == 6
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "results.nc", engine="scipy") as ds:
+        np.testing.assert_allclose(ds["peak"].values, res.to_xarray()["peak"].values)
+    loaded = load_sweep(tmp_path)
+    pd.testing.assert_frame_equal(loaded.table, res.table)
+    assert not list(tmp_path.glob(".*.tmp")) and not list((tmp_path / "chunks").glob(".*.tmp"))
+
+
+def test_resume_after_keyboard_interrupt(tmp_path):
+    ev = counted_evaluator()
+    spec = Grid({"a": [float(i) for i in range(20)]})
+    reference = run_sweep(ev, spec, workers=1, progress=False).table
+    CALLS.clear()
+    INTERRUPT["at"] = 10.0
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(ev, spec, out_dir=tmp_path, workers=1, progress=False, chunk_size=3)
+    finally:
+        INTERRUPT["at"] = None
+    kept = sorted(p.name for p in (tmp_path / "chunks").glob("chunk-*.parquet"))
+    assert kept == [f"chunk-{i:06d}.parquet" for i in range(3)]  # runs 0-8 done, 9-11 lost
+    assert json.loads((tmp_path / "manifest.json").read_text())["status"] == "running"
+    CALLS.clear()
+    res = run_sweep(ev, spec, out_dir=tmp_path, workers=1, progress=False, chunk_size=3)
+    assert sorted(CALLS) == [float(i) for i in range(9, 20)]  # only the missing runs
+    pd.testing.assert_frame_equal(res.table, reference)
+    CALLS.clear()
+    again = run_sweep(ev, spec, out_dir=tmp_path, workers=1, progress=False, chunk_size=3)
+    assert CALLS == []  # a finished sweep is only read back
+    pd.testing.assert_frame_equal(again.table, reference)
+
+
+def test_resume_with_worker_pool_after_losing_chunks(tmp_path):
+    ev = toy_evaluator()
+    spec = Grid({"e_x": np.linspace(0.10, 0.13, 7), "v_g": [0.3, 0.4, 0.5]})
+    full = run_sweep(ev, spec, out_dir=tmp_path, workers=2, progress=False, chunk_size=2)
+    assert full.n_failed == 3  # e_x = 0.13 > 0.125: the last row of the grid
+    reference = run_sweep(ev, spec, workers=1, progress=False).table
+    pd.testing.assert_frame_equal(full.table, reference)
+    # simulate a job killed after some chunks: drop chunks and final files, mark unfinished
+    chunk_files = sorted((tmp_path / "chunks").glob("chunk-*.parquet"))
+    for p in chunk_files[3:6] + chunk_files[-1:]:
+        p.unlink()
+    for name in ("results.parquet", "results.csv", "results.nc"):
+        (tmp_path / name).unlink()
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    man["status"] = "running"
+    (tmp_path / "manifest.json").write_text(json.dumps(man))
+    untouched = {p.name: p.stat().st_mtime_ns for p in chunk_files[:3]}
+    res = run_sweep(ev, spec, out_dir=tmp_path, workers=2, progress=False, chunk_size=2)
+    pd.testing.assert_frame_equal(res.table, reference)
+    assert {p.name: p.stat().st_mtime_ns for p in chunk_files[:3]} == untouched
+    assert (tmp_path / "results.nc").exists()
+
+
+def test_other_arguments_in_same_out_dir(tmp_path):
+    ev = toy_evaluator()
+    run_sweep(ev, Grid({"e_x": [0.10, 0.11]}), out_dir=tmp_path, workers=1, progress=False)
+    with pytest.raises(ValueError, match="holds a different sweep.*specification"):
+        run_sweep(ev, Grid({"e_x": [0.10, 0.12]}), out_dir=tmp_path, workers=1, progress=False)
+    with pytest.raises(ValueError, match="base overrides"):
+        run_sweep(
+            ev,
+            Grid({"e_x": [0.10, 0.11]}),
+            out_dir=tmp_path,
+            workers=1,
+            progress=False,
+            base={"v_g": 0.3},
+        )
+    res = run_sweep(
+        ev, Grid({"e_x": [0.10, 0.12]}), out_dir=tmp_path, workers=1, progress=False, overwrite=True
+    )
+    assert list(res.table["e_x"]) == [0.10, 0.12]
+    assert load_sweep(tmp_path).table["e_x"].tolist() == [0.10, 0.12]
+
+
+def test_sample_sweep_resumes_from_manifest_seed(tmp_path):
+    ev = toy_evaluator()
+    spec = Sample({"e_x": Uniform(0.1, 0.12), "k_p": LogNormal(4680.0, 0.05)}, 12, seed=7)
+    first = run_sweep(ev, spec, out_dir=tmp_path, workers=1, progress=False, chunk_size=5)
+    man = json.loads((tmp_path / "manifest.json").read_text())
+    assert man["spec"]["seed"] == 7 and man["spec"]["method"] == "lhs"
+    (tmp_path / "chunks" / "chunk-000001.parquet").unlink()
+    again = Sample({"e_x": Uniform(0.1, 0.12), "k_p": LogNormal(4680.0, 0.05)}, 12, seed=7)
+    res = run_sweep(ev, again, out_dir=tmp_path, workers=1, progress=False)
+    pd.testing.assert_frame_equal(res.table, first.table)
+
+
+# ---------------------------------------------------------------------------------------------
+# figures and the command line
+
+
+def test_sweep_figures(tmp_path):
+    from matplotlib.figure import Figure
+
+    from inversim.interfaces.plots.sensitivity import plot_heatmap, plot_metric_vs_parameter
+
+    ev = toy_evaluator()
+    res = run_sweep(
+        ev, Grid({"e_x": [0.10, 0.11, 0.12, 0.13], "v_g": [0.3, 0.5]}), workers=1, progress=False
+    )
+    fig = plot_metric_vs_parameter(
+        res.table, "e_x", "peak", group_by="v_g", units=res.units, path=tmp_path / "line.png"
+    )
+    assert isinstance(fig, Figure) and (tmp_path / "line.png").stat().st_size > 1000
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "e_x [mm]" and ax.get_ylabel() == "peak [N]"
+    assert any("failed run (2 of 8)" in t.get_text() for t in ax.get_legend().get_texts())
+    fig = plot_heatmap(res.to_xarray(), "peak", x="v_g", y="e_x", path=tmp_path / "heat.svg")
+    assert (tmp_path / "heat.svg").read_text().lstrip().startswith("<?xml")
+    assert fig.axes[0].get_title() == "peak over v_g and e_x"
+
+
+def test_cli_sweep_grid_and_sample(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+
+    ev = toy_evaluator()
+    out = tmp_path / "grid"
+    code = main(
+        [
+            "sweep",
+            "--vary",
+            "e_x=100mm:130mm:4",
+            "--vary",
+            "v_g=0.3,0.5",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--progress",
+            "never",
+        ],
+        evaluator=ev,
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "8 runs (grid e_x[4] x v_g[2]): 6 ok, 2 failed" in text
+    assert (out / "results.csv").exists() and (out / "results.nc").exists()
+    assert (out / "figures" / "peak-heatmap.png").exists()
+    out2 = tmp_path / "lhs"
+    code = main(
+        [
+            "sweep",
+            "--vary",
+            "e_x=100mm:120mm",
+            "--vary",
+            "k_p=normal(4.68kN/m,0.2kN/m)",
+            "--n",
+            "6",
+            "--seed",
+            "2",
+            "--out",
+            str(out2),
+            "--workers",
+            "1",
+            "--progress",
+            "never",
+            "--metric",
+            "peak",
+        ],
+        evaluator=ev,
+    )
+    assert code == 0
+    assert "lhs sample of e_x, k_p (seed 2)" in capsys.readouterr().out
+    assert (out2 / "figures" / "peak-panels.png").exists()
+    code = main(
+        ["sweep", "--vary", "e_q=1:2:3", "--out", str(tmp_path / "bad"), "--workers", "1"],
+        evaluator=ev,
+    )
+    assert code == 2
+    assert "unknown parameter 'e_q'" in capsys.readouterr().err
+
+
+def test_cli_without_the_model_evaluator(tmp_path, capsys):
+    if importlib.util.find_spec("inversim.analysis.metrics") is not None:
+        pytest.skip("inversim.analysis.metrics exists: the lazy import succeeds")
+    from inversim.interfaces.cli_sweep import main
+
+    code = main(["sweep", "--vary", "e_x=100mm:130mm:4", "--out", str(tmp_path)])
+    assert code == 2
+    assert "InversionEvaluator" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []
