@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test demo lint bench clean
+.PHONY: venv test demo lint bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -22,11 +22,16 @@ test: $(STAMP) lint
 
 demo: $(STAMP)
 	$(BIN)/inversim run --out out/default
+	@echo "results and figures are in out/default/"
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/chain4.py --json
 	$(BIN)/python benchmarks/inversion.py --json
 	$(BIN)/python benchmarks/sweep.py --json
 
-clean:
+clean-cache:  # numba caches kernels per source file: clear after editing engine code
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+	rm -rf $${INVERSIM_CACHE_DIR:-$$HOME/.cache/inversim}
+
+clean: clean-cache
 	rm -rf $(VENV) out build *.egg-info

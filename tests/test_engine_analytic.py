@@ -28,7 +28,7 @@ except ImportError:  # running from inside tests/
 G = 9.81
 
 
-def bar_pendulum(length=1.0, mass=1.0, amplitude=math.radians(150)):
+def bar_pendulum(length=1.0, mass=1.0, amplitude=2.6179938779914944):  # 150 deg
     """A uniform bar hinged at its top end; released at rest at ``amplitude`` from down."""
     system = System()
     angle = -math.pi / 2 + amplitude  # direction from the pivot to the free end

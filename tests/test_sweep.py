@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
+import sys
 
 import numpy as np
 import pandas as pd
@@ -187,6 +187,29 @@ def test_list_spec_fills_missing_parameters_with_base_or_default():
     assert list(t["e_x"]) == [0.10, 0.111, 0.111]
     assert list(t["v_g"]) == [0.4, 0.3, 0.4]
     assert t.loc[1, "peak"] == pytest.approx(0.111 * 0.3**2 * 4680.0)
+
+
+class AliasEvaluator(FunctionEvaluator):
+    """An evaluator that also accepts the paper's symbols (like the inverter model)."""
+
+    ALIASES = {"ex": "e_x", "vg": "v_g"}
+
+    def canonical(self, name):
+        return self.ALIASES.get(name, name)
+
+
+def test_aliases_resolve_to_documented_names():
+    ev = AliasEvaluator(toy, {"e_x": 0.111, "v_g": 0.457, "k_p": 4680.0}, {"e_x": "m"})
+    assert parse_vary("ex=100mm:120mm:3", ev)[0] == "e_x"
+    assert parse_set("vg=0.4", ev) == ("v_g", 0.4)
+    res = run_sweep(
+        ev, Grid({"ex": [0.10, 0.11], "vg": [0.3]}), workers=1, progress=False, base={"k_p": 5000.0}
+    )
+    assert res.parameters == ["e_x", "v_g"] and list(res.spec.axes) == ["e_x", "v_g"]
+    assert res.to_xarray()["peak"].dims == ("e_x", "v_g")
+    assert res.table.loc[1, "peak"] == pytest.approx(0.11 * 0.3**2 * 5000.0)
+    with pytest.raises(ValueError, match="names a parameter twice"):
+        run_sweep(ev, ListSpec([{"ex": 0.1, "e_x": 0.1}]), workers=1, progress=False)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -455,12 +478,12 @@ def test_cli_sweep_grid_and_sample(tmp_path, capsys):
     assert "unknown parameter 'e_q'" in capsys.readouterr().err
 
 
-def test_cli_without_the_model_evaluator(tmp_path, capsys):
-    if importlib.util.find_spec("inversim.analysis.metrics") is not None:
-        pytest.skip("inversim.analysis.metrics exists: the lazy import succeeds")
+def test_cli_without_the_model_evaluator(tmp_path, capsys, monkeypatch):
     from inversim.interfaces.cli_sweep import main
 
+    monkeypatch.setitem(sys.modules, "inversim.analysis.metrics", None)  # "not written yet"
     code = main(["sweep", "--vary", "e_x=100mm:130mm:4", "--out", str(tmp_path)])
     assert code == 2
-    assert "InversionEvaluator" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "inversim.analysis.metrics.InversionEvaluator" in err and "not available" in err
     assert os.listdir(tmp_path) == []

@@ -78,16 +78,38 @@ class Evaluator(Protocol):
     def parameter_names(self) -> list[str]: ...
 
 
-def check_parameter(evaluator: Evaluator, name: str) -> None:
-    """Raise :class:`ValueError` if ``name`` is not a parameter of ``evaluator``.
+def check_parameter(evaluator: Evaluator, name: str) -> str:
+    """The documented name of parameter ``name``; :class:`ValueError` if it is unknown.
 
-    The message names the parameter and lists the valid names.
+    Names are matched exactly against ``evaluator.parameter_names()``; an evaluator with a
+    ``canonical(name)`` method (such as the inverter model, which also accepts the paper's
+    symbols like ``e_x``) may map aliases to documented names.  The message names the
+    parameter and lists the valid names.
+
+    Parameters
+    ----------
+    evaluator
+        The model.
+    name
+        A parameter name (or an alias the evaluator's ``canonical`` knows).
+
+    Returns
+    -------
+    str
+        The documented name.
     """
     names = list(evaluator.parameter_names())
-    if name not in names:
-        raise ValueError(
-            f"unknown parameter {name!r}; valid parameters: {', '.join(sorted(names))}"
-        )
+    if name in names:
+        return name
+    canonical = getattr(evaluator, "canonical", None)
+    if callable(canonical):
+        try:
+            resolved = canonical(name)
+        except Exception:  # unknown alias: fall through to the error below
+            resolved = None
+        if resolved in names:
+            return resolved
+    raise ValueError(f"unknown parameter {name!r}; valid parameters: {', '.join(sorted(names))}")
 
 
 def evaluator_units(evaluator: Any) -> dict[str, str]:

@@ -136,7 +136,17 @@ def evaluate_one(evaluator: Any, run_id: int, overrides: Mapping[str, float]) ->
     """Run the evaluator once and return ``{"run_id", "metrics", "error"}``.
 
     ``error`` is ``None`` for a run that finished, else ``"ExceptionType: message"`` (and
-    ``metrics`` is ``None``).  Only :class:`Exception` is caught.
+    ``metrics`` is ``None``).  Only :class:`Exception` is caught; metric values are converted
+    to plain Python scalars (a non-scalar metric makes the run fail with a ``TypeError``).
+
+    Parameters
+    ----------
+    evaluator
+        The model.
+    run_id
+        Index of the run, passed through.
+    overrides
+        SI parameter overrides.
     """
     try:
         out = evaluator(overrides)

@@ -377,6 +377,19 @@ def parse_threshold(text: str, metric_units: Mapping[str, str] | None = None) ->
     is known (``metric_units``), the unit must have that dimension.  A bare number is SI.
     ``NAME>VALUE`` is accepted as a synonym.
 
+    Parameters
+    ----------
+    text
+        ``METRIC=LIMIT``.
+    metric_units
+        Optional SI unit of each metric (e.g. the evaluator's ``metric_units``).
+
+    Returns
+    -------
+    metric : str
+    limit : float
+        SI value.
+
     Raises
     ------
     ValueError
@@ -443,17 +456,20 @@ class FlockResult:
         """Number of birds."""
         return len(self.table)
 
-    def summary(self) -> str:
-        """A short readable summary."""
+    def summary(self, metrics: Sequence[str] | None = None) -> str:
+        """A short readable summary (percentiles of ``metrics``, default all)."""
         lines = [
             f"{self.n} birds, mean live weight {self.table['live_weight'].mean():.3f} kg "
             f"(cv {self.table['live_weight'].std(ddof=1) / self.table['live_weight'].mean():.1%}); "
             f"{self.n_failed} runs failed; not inverting cleanly: {self.fraction_not_clean:.1%}"
         ]
-        if len(self.percentiles):
-            width = max(len(str(m)) for m in self.percentiles.index)
+        pct = self.percentiles
+        if metrics is not None:
+            pct = pct.loc[[m for m in pct.index if m in metrics or m in self.thresholds]]
+        if len(pct):
+            width = max(len(str(m)) for m in pct.index)
             lines.append(f"  {'metric':<{width}}  {'p5':>10} {'p50':>10} {'p95':>10} {'max':>10}")
-            for m, row in self.percentiles.iterrows():
+            for m, row in pct.iterrows():
                 unit = self.units.get(m, "")
                 lines.append(
                     f"  {m:<{width}}  {row['p5']:>10.4g} {row['p50']:>10.4g} {row['p95']:>10.4g} "

@@ -73,13 +73,13 @@ def _parameters(evaluator: Evaluator, parameters: Sequence[str]) -> list[str]:
     params = list(parameters)
     if not params:
         raise ValueError("parameters: at least one parameter is required")
-    seen = set()
-    for p in params:
-        check_parameter(evaluator, p)
-        if p in seen:
+    out: list[str] = []
+    for given in params:
+        p = check_parameter(evaluator, given)
+        if p in out:
             raise ValueError(f"{p}: given more than once")
-        seen.add(p)
-    return params
+        out.append(p)
+    return out
 
 
 def _select_metrics(
@@ -205,9 +205,10 @@ def local_sensitivity(
     2.0
     """
     params = _parameters(evaluator, parameters)
-    base = {k: _finite_float(v, f"{k} (base)") for k, v in dict(base or {}).items()}
-    for k in base:
-        check_parameter(evaluator, k)
+    base = {
+        check_parameter(evaluator, k): _finite_float(v, f"{k} (base)")
+        for k, v in dict(base or {}).items()
+    }
     conv_tol = _finite_float(conv_tol, "conv_tol")
     p0 = {p: base[p] if p in base else float(evaluator.default(p)) for p in params}
     steps, zero_notes = _steps(params, p0, rel_step, abs_step)
@@ -291,6 +292,8 @@ def local_sensitivity(
                         "note": "categorical metric: not differentiable",
                     }
                 )
+    order = {m: i for i, m in enumerate(selected)}
+    out.sort(key=lambda r: order[r["metric"]])  # stable: parameters keep their order
     df = pd.DataFrame(out, columns=_LOCAL_COLUMNS)
     df.attrs.update(
         method="local", rel_step=rel_step if not isinstance(rel_step, Mapping) else dict(rel_step)
@@ -444,8 +447,10 @@ def _problem(evaluator: Evaluator, bounds: Mapping[str, tuple[float, float]]) ->
     if not bounds:
         raise ValueError("bounds: at least one parameter range is required")
     names, bb = [], []
-    for name, lohi in bounds.items():
-        check_parameter(evaluator, name)
+    for given, lohi in bounds.items():
+        name = check_parameter(evaluator, given)
+        if name in names:
+            raise ValueError(f"{name}: given more than once")
         try:
             lo, hi = lohi
         except (TypeError, ValueError):
@@ -848,6 +853,22 @@ def default_bounds(
     base: Mapping[str, float] | None = None,
 ) -> dict[str, tuple[float, float]]:
     """Ranges ``value·(1 ± rel)`` around the base/default values, for quick screening.
+
+    Parameters
+    ----------
+    evaluator
+        The model.
+    parameters
+        Parameter names.
+    rel
+        Relative half-width, in (0, 1).
+    base
+        SI overrides used instead of the defaults as centres.
+
+    Returns
+    -------
+    dict
+        ``{name: (lo, hi)}`` in SI.
 
     Raises
     ------

@@ -286,6 +286,10 @@ class SweepSpec:
     def __len__(self) -> int:
         return len(self.rows())
 
+    def renamed(self, mapping: Mapping[str, str]) -> SweepSpec:  # pragma: no cover - overridden
+        """The same specification with parameters renamed (aliases -> documented names)."""
+        raise NotImplementedError
+
     @staticmethod
     def from_manifest(d: Mapping[str, Any]) -> SweepSpec:
         """Rebuild a specification from :meth:`to_manifest` output."""
@@ -352,6 +356,10 @@ class Grid(SweepSpec):
             for combo in itertools.product(*self.axes.values())
         ]
 
+    def renamed(self, mapping: Mapping[str, str]) -> Grid:
+        """The grid with its axes renamed."""
+        return Grid({mapping.get(k, k): v for k, v in self.axes.items()})
+
     def to_manifest(self) -> dict[str, Any]:
         """``{"kind": "grid", "axes": {name: [values]}}``."""
         return {"kind": "grid", "axes": {k: v.tolist() for k, v in self.axes.items()}}
@@ -394,6 +402,10 @@ class ListSpec(SweepSpec):
     def rows(self) -> list[dict[str, float]]:
         """The runs, as given."""
         return [dict(r) for r in self._rows]
+
+    def renamed(self, mapping: Mapping[str, str]) -> ListSpec:
+        """The list with its parameters renamed."""
+        return ListSpec([{mapping.get(k, k): v for k, v in r.items()} for r in self._rows])
 
     def to_manifest(self) -> dict[str, Any]:
         """``{"kind": "list", "rows": [...]}``."""
@@ -474,6 +486,11 @@ class Sample(SweepSpec):
         """One dict per sampled run."""
         vals = self.values()
         return [dict(zip(self.names, map(float, row), strict=True)) for row in vals]
+
+    def renamed(self, mapping: Mapping[str, str]) -> Sample:
+        """The sample with its parameters renamed (same draws)."""
+        dists = {mapping.get(k, k): v for k, v in self.distributions.items()}
+        return Sample(dists, self.n, method=self.method, seed=self.seed)
 
     def to_manifest(self) -> dict[str, Any]:
         """Distributions, n, method, seed and a SHA-256 of the sampled values."""
@@ -619,7 +636,7 @@ def parse_vary(text: str, evaluator: Evaluator) -> tuple[str, np.ndarray | Distr
     [0.1, 0.11, 0.12, 0.13]
     """
     name, spec = _split_assignment(text, "--vary")
-    check_parameter(evaluator, name)
+    name = check_parameter(evaluator, name)
     m = _FUNC.match(spec)
     if m:
         return name, _parse_distribution(name, m.group(1), m.group(2), evaluator)
@@ -659,6 +676,20 @@ def parse_vary(text: str, evaluator: Evaluator) -> tuple[str, np.ndarray | Distr
 def parse_set(text: str, evaluator: Evaluator) -> tuple[str, float]:
     """Parse ``"NAME=VALUE"`` (e.g. ``"k_p=4.68kN/m"``) into a name and an SI value.
 
+    Parameters
+    ----------
+    text
+        The assignment; the value may carry a unit.
+    evaluator
+        Supplies the parameter names and :meth:`Evaluator.to_si`.
+
+    Returns
+    -------
+    name : str
+        The documented parameter name.
+    value : float
+        SI value.
+
     Raises
     ------
     ValueError
@@ -668,7 +699,7 @@ def parse_set(text: str, evaluator: Evaluator) -> tuple[str, float]:
     name, value = name.strip(), value.strip()
     if not name or not value:
         raise ValueError(f"--set {text!r}: write NAME=VALUE, e.g. k_p=4.68kN/m")
-    check_parameter(evaluator, name)
+    name = check_parameter(evaluator, name)
     return name, _si(evaluator, name, value)
 
 
@@ -678,6 +709,19 @@ def parse_bounds(text: str, evaluator: Evaluator) -> tuple[str, tuple[float, flo
     ``"e_x"`` -> ``("e_x", None)``; ``"e_x=100mm:130mm"``, ``"e_x=100mm:130mm:16"`` (the
     count is ignored) or ``"e_x=uniform(100mm,130mm)"`` -> ``("e_x", (0.1, 0.13))``.
 
+    Parameters
+    ----------
+    text
+        ``NAME`` or ``NAME=RANGE``.
+    evaluator
+        Supplies the parameter names and :meth:`Evaluator.to_si`.
+
+    Returns
+    -------
+    name : str
+    bounds : (float, float) or None
+        SI range, ``None`` when only a name was given.
+
     Raises
     ------
     ValueError
@@ -685,8 +729,7 @@ def parse_bounds(text: str, evaluator: Evaluator) -> tuple[str, tuple[float, flo
     """
     text = str(text).strip()
     if "=" not in text:
-        check_parameter(evaluator, text)
-        return text, None
+        return check_parameter(evaluator, text), None
     name, value = parse_vary(text, evaluator)
     if isinstance(value, Uniform):
         return name, (value.lo, value.hi)
@@ -1064,8 +1107,16 @@ class SweepResult:
             _write_json(out / "manifest.json", self.manifest)
         return out
 
-    def summary(self, max_errors: int = 3) -> str:
-        """A short, readable text summary (runs, failures, metric ranges)."""
+    def summary(self, max_errors: int = 3, metrics: Sequence[str] | None = None) -> str:
+        """A short, readable text summary (runs, failures, metric ranges).
+
+        Parameters
+        ----------
+        max_errors
+            Failed runs listed with their error.
+        metrics
+            Metrics to list (default all).
+        """
         t = self.table
         if isinstance(self.spec, Grid):
             what = "grid " + " x ".join(f"{k}[{v.size}]" for k, v in self.spec.axes.items())
@@ -1084,7 +1135,8 @@ class SweepResult:
         if self.n_failed > max_errors:
             lines.append(f"  ... and {self.n_failed - max_errors} more failed runs")
         ok = t[t["ok"]]
-        nm = self.numeric_metrics()
+        shown = self.metrics if metrics is None else [m for m in self.metrics if m in metrics]
+        nm = [m for m in self.numeric_metrics() if m in shown]
         if nm and len(ok):
             width = max(len(m) for m in nm)
             lines.append(f"  {'metric':<{width}}  {'min':>11} {'median':>11} {'max':>11}")
@@ -1093,7 +1145,7 @@ class SweepResult:
                 unit = self.units.get(m, "")
                 stats = f"{v.min():>11.5g} {v.median():>11.5g} {v.max():>11.5g}"
                 lines.append(f"  {m:<{width}}  {stats} {unit}".rstrip())
-        for m in self.metrics:
+        for m in shown:
             if m not in nm and len(ok):
                 counts = ok[m].astype(object).value_counts(dropna=False)
                 shown = ", ".join(f"{k}: {v}" for k, v in counts.head(4).items())
@@ -1211,10 +1263,12 @@ def _differences(old: Mapping[str, Any], new: Mapping[str, Any]) -> str:
 def _check_overrides(
     evaluator: Evaluator, values: Mapping[str, Any], what: str
 ) -> dict[str, float]:
-    out = {}
-    for name, value in values.items():
-        check_parameter(evaluator, name)
-        out[name] = _finite(value, f"{name} ({what})")
+    out: dict[str, float] = {}
+    for given, value in values.items():
+        name = check_parameter(evaluator, given)
+        if name in out:
+            raise ValueError(f"{name}: given more than once ({what})")
+        out[name] = _finite(value, f"{given} ({what})")
     return out
 
 
@@ -1245,7 +1299,9 @@ def run_sweep(
         docstring); ``None`` keeps everything in memory.  With the same arguments a sweep
         started again in the same directory resumes.
     workers
-        Local worker processes (default ``os.cpu_count()``; 1 = in-process).
+        Local worker processes (default ``os.cpu_count()``; 1 = in-process).  With a
+        ``scheduler`` it only sizes the automatic chunks (default: the client's thread
+        count, or 4 for an address).
     scheduler
         A Dask scheduler address (``"tcp://host:port"``) or a ``distributed.Client``: run
         the chunks on that cluster instead of local processes.
@@ -1281,8 +1337,11 @@ def run_sweep(
     if not isinstance(spec, SweepSpec):
         raise ValueError(f"spec must be a Grid, ListSpec or Sample, not {type(spec).__name__}")
     base = _check_overrides(evaluator, dict(base or {}), "base")
-    for name in spec.names:
-        check_parameter(evaluator, name)
+    rename = {name: check_parameter(evaluator, name) for name in spec.names}
+    if len(set(rename.values())) < len(rename):
+        raise ValueError(f"the specification names a parameter twice (aliases): {list(rename)}")
+    if any(k != v for k, v in rename.items()):
+        spec = spec.renamed(rename)
     if chunk_size is not None and (
         isinstance(chunk_size, bool)
         or not isinstance(chunk_size, int | np.integer)
@@ -1299,6 +1358,11 @@ def run_sweep(
 
     if scheduler is not None:
         backend, n_workers = "dask", resolve_workers(workers) if workers else 4
+        if workers is None and hasattr(scheduler, "nthreads"):  # a Client: ask the cluster
+            try:
+                n_workers = max(1, sum(scheduler.nthreads().values()))
+            except Exception:  # keep the default guess
+                pass
     else:
         n_workers = resolve_workers(workers)
         backend = "local" if n_workers > 1 else "inprocess"

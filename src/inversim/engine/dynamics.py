@@ -15,13 +15,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .jit import entry
+
 from .constraints import dispatch as constraint_dispatch
 from .forces import dispatch as force_dispatch
 
 RANK_TOLERANCE = 1e-10
 
 
-@njit(cache=True)
+@njit
 def assemble_rows(model, data, work, t, q, qd):
     """Evaluate every active constraint into the compact rows of ``work``; return the count."""
     r = 0
@@ -39,7 +41,7 @@ def assemble_rows(model, data, work, t, q, qd):
     return r
 
 
-@njit(cache=True)
+@njit
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
     """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
     constraint_dispatch(
@@ -48,7 +50,7 @@ def evaluate_constraint(model, data, work, c, t, q, qd, r):
     )
 
 
-@njit(cache=True)
+@njit
 def applied_forces(model, t, q, qd, Q, energy):
     """Gravity plus every force element into ``Q``; energies into ``energy``."""
     nb = model.n_bodies
@@ -75,7 +77,7 @@ def applied_forces(model, t, q, qd, Q, energy):
     energy[3] = grav
 
 
-@njit(cache=True)
+@njit
 def jac_times(work, m, x, out):
     """``out = Phi_q x`` over the first ``m`` compact rows."""
     for i in range(m):
@@ -89,7 +91,7 @@ def jac_times(work, m, x, out):
         out[i] = s
 
 
-@njit(cache=True)
+@njit
 def add_jac_transpose(work, m, lam, scale, out):
     """``out += scale * M^-1 Phi_q^T lam`` if ``scale`` is the inverse mass, else plain."""
     for i in range(m):
@@ -105,7 +107,7 @@ def add_jac_transpose(work, m, lam, scale, out):
                 out[3 * b + 2] += scale[3 * b + 2] * work.jac[i, o + 2] * li
 
 
-@njit(cache=True)
+@njit
 def build_schur(model, work, m):
     """``S = Phi_q M^-1 Phi_q^T`` into ``work.S[:m, :m]``."""
     S = work.S
@@ -128,7 +130,7 @@ def build_schur(model, work, m):
             S[j, i] = s
 
 
-@njit(cache=True)
+@njit
 def factor(work, m):
     """Cholesky of ``S`` into ``L``; returns the number of vanishing pivots (rank loss)."""
     S = work.S
@@ -154,7 +156,7 @@ def factor(work, m):
     return deficient
 
 
-@njit(cache=True)
+@njit
 def solve_factored(work, m, b, x):
     """Solve ``S x = b`` with the Cholesky factor (full rank)."""
     L = work.L
@@ -170,7 +172,7 @@ def solve_factored(work, m, b, x):
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit
 def solve_min_norm(work, m, b, x):
     """Minimum-norm least-squares solution of ``S x = b`` (``S`` symmetric, rank deficient)."""
     S = np.ascontiguousarray(work.S[:m, :m])
@@ -189,7 +191,7 @@ def solve_min_norm(work, m, b, x):
             x[i] += v[i, k] * proj
 
 
-@njit(cache=True)
+@njit
 def solve_schur(work, m, b, x):
     """Factor ``S`` and solve ``S x = b``; returns the rank deficiency."""
     if m == 0:
@@ -202,7 +204,7 @@ def solve_schur(work, m, b, x):
     return deficient
 
 
-@njit(cache=True)
+@njit
 def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m."""
     nq = q.shape[0]
@@ -225,3 +227,8 @@ def accelerations(model, data, work, t, q, qd, qdd):
         qdd[k] = work.tmp_q[k]
     add_jac_transpose(work, m, work.lam, inv, qdd)
     return m
+
+
+# cached entry points for calls from Python (see inversim.engine.jit)
+accelerations_entry = entry(accelerations)
+evaluate_constraint_entry = entry(evaluate_constraint)

@@ -16,13 +16,15 @@ from __future__ import annotations
 
 from numba import njit
 
+from .jit import entry
+
 from .dynamics import accelerations, evaluate_constraint
 from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY
 
 EVENT_TIME_TOLERANCE = 1e-13
 
 
-@njit(cache=True)
+@njit
 def guard_values(model, data, work, t, y, out):
     """Every guard at ``(t, y)`` into ``out``.  Computes the multipliers once."""
     ng = model.guard_kind.shape[0]
@@ -71,7 +73,7 @@ def guard_values(model, data, work, t, y, out):
     _ = qdd
 
 
-@njit(cache=True)
+@njit
 def crossed(direction, before, after):
     """Whether a guard went from ``before`` to ``after`` through zero in ``direction``."""
     falling = before > 0.0 and after <= 0.0
@@ -81,3 +83,7 @@ def crossed(direction, before, after):
     if direction > 0:
         return rising
     return falling or rising
+
+
+# cached entry points for calls from Python (see inversim.engine.jit)
+guard_values_entry = entry(guard_values)

@@ -16,6 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .jit import entry
+
 from .dynamics import accelerations
 from .events import EVENT_TIME_TOLERANCE, crossed, guard_values
 from .projection import project
@@ -32,7 +34,7 @@ STATUS_PROJECTION_FAILED = -4
 N_EXTRA = 3  # work integrals appended to the state
 
 
-@njit(cache=True)
+@njit
 def rhs(model, data, work, t, y, ydot):
     """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
     nq = model.mass.shape[0]
@@ -48,7 +50,7 @@ def rhs(model, data, work, t, y, ydot):
     return m
 
 
-@njit(cache=True)
+@njit
 def dense(y0, y1, f0, f1, K, p, h, theta, out):
     """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
     n = y0.shape[0]
@@ -76,7 +78,7 @@ def dense(y0, y1, f0, f1, K, p, h, theta, out):
             out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
-@njit(cache=True)
+@njit
 def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span):
     """Hairer-Wanner's starting step (as scipy's ``select_initial_step``)."""
     n = y0.shape[0]
@@ -105,7 +107,7 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
     return min(100 * h0, h1, t_span, max_step)
 
 
-@njit(cache=True)
+@njit
 def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp, gtmp):
     """Illinois iteration for guard ``g`` on the step; returns ``(theta_left, theta_right)``."""
     a, b = 0.0, 1.0
@@ -137,7 +139,7 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
     return a, b
 
 
-@njit(cache=True)
+@entry
 def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,

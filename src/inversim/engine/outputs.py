@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from numba import njit
 
+from .jit import entry
+
 from .dynamics import (
     accelerations,
     add_jac_transpose,
@@ -20,7 +22,7 @@ from .dynamics import (
 from .projection import project, residuals
 
 
-@njit(cache=True)
+@entry
 def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con):
     """Active rows as a dense Jacobian ``J`` (rows x nq) with ``phi``, ``phit``; returns m."""
     m = assemble_rows(model, data, work, t, q, qd)
@@ -38,7 +40,7 @@ def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con):
     return m
 
 
-@njit(cache=True)
+@entry
 def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, lam_out,
                      phit_out, gen_out, pos_res, vel_res, energy_out, drift_out):
     """Fill the output arrays for states ``ys`` at times ``ts`` (one mode throughout).
@@ -95,7 +97,7 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         _ = m
 
 
-@njit(cache=True)
+@entry
 def impact(model, data, work, t, q, qd, new_rows_mask, restitution_target):
     """Velocity jump at an impact: ``qd+ = qd- + M^-1 J^T Lambda`` such that every active row
     has ``J qd+ + Phi_t = target``: ``-e`` times its approach velocity for rows that just

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from numba import njit
 
+from .jit import entry
+
 from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
 
 
-@njit(cache=True)
+@njit
 def max_abs(x, m):
     v = 0.0
     for i in range(m):
@@ -24,7 +26,7 @@ def max_abs(x, m):
     return v
 
 
-@njit(cache=True)
+@njit
 def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     """Project ``q`` then (if ``velocities``) ``qd`` in place.
 
@@ -71,7 +73,7 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     return before, after, vel_before, it, converged
 
 
-@njit(cache=True)
+@njit
 def residuals(model, data, work, t, q, qd, out_pos, out_vel):
     """Position and velocity residual of every row of every active constraint.
 
@@ -94,3 +96,7 @@ def residuals(model, data, work, t, q, qd, out_pos, out_vel):
             r += n
         r_full += n
     return m
+
+
+# cached entry points for calls from Python (see inversim.engine.jit)
+project_entry = entry(project)

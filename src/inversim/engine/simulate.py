@@ -13,11 +13,11 @@ import math
 import numpy as np
 
 from .assembly import assemble as assemble_state
-from .dynamics import accelerations
-from .events import guard_values
+from .dynamics import accelerations_entry as accelerations
+from .dynamics import evaluate_constraint_entry as evaluate_constraint
+from .events import guard_values_entry as guard_values
 from .integrate import (
     N_EXTRA,
-    STATUS_DONE,
     STATUS_EVENT,
     STATUS_MAX_STEPS,
     STATUS_NOT_FINITE,
@@ -29,7 +29,7 @@ from .integrate import (
 )
 from .integrators import METHODS
 from .outputs import evaluate_outputs, impact
-from .projection import project
+from .projection import project_entry as project
 from .result import Event, Result
 from .system import CompiledSystem, System
 from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY, make_work
@@ -321,8 +321,6 @@ class _Driver:
         close gaps that are shut (with an impact if approaching)."""
         model, d, nq = self.model, self.data, self.nq
         scratch = self.work.phi.shape[0] - 1
-        from .dynamics import evaluate_constraint
-
         for _ in range(4 * max(1, model.con_kind.shape[0])):
             self.project(t, y)
             changed = False

@@ -729,8 +729,9 @@ def _times_at_arc_lengths(profile, targets: np.ndarray, horizon: float = 1e4) ->
             if f[i] == 0.0:
                 times.append(float(grid[i]))
                 continue
-            times.append(float(brentq(lambda t: float(profile.evaluate(np.array([t]))[0][0])
-                                      - target, grid[i], grid[i + 1], xtol=1e-15, rtol=1e-15)))
+            times.append(float(brentq(lambda t, v=target: float(
+                profile.evaluate(np.array([t]))[0][0]) - v, grid[i], grid[i + 1], xtol=1e-15,
+                rtol=1e-15)))
     return times
 
 

@@ -260,7 +260,20 @@ def register(subparsers: Any) -> None:
 
 
 def main(argv: Sequence[str] | None = None, evaluator: Any = None) -> int:
-    """Stand-alone entry point: ``python -m inversim.interfaces.cli_sweep sweep ...``."""
+    """Stand-alone entry point: ``python -m inversim.interfaces.cli_sweep sweep ...``.
+
+    Parameters
+    ----------
+    argv
+        Command-line arguments (default ``sys.argv[1:]``).
+    evaluator
+        A model to use instead of the inverter model (tests, other front ends).
+
+    Returns
+    -------
+    int
+        Exit status.
+    """
     parser = argparse.ArgumentParser(prog="inversim")
     sub = parser.add_subparsers(dest="command", required=True)
     register(sub)
@@ -353,7 +366,20 @@ def _print_files(out: Path, files: Sequence[Path]) -> None:
 
 @_guard
 def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
-    """``inversim sweep``: run a grid or sample and write results + figures into ``--out``."""
+    """``inversim sweep``: run a grid or sample and write results + figures into ``--out``.
+
+    Parameters
+    ----------
+    args
+        Parsed arguments of the subcommand (see :func:`register`).
+    evaluator
+        The model to use instead of loading the inverter model from ``args.design``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 ok, 2 user error, 130 interrupted.
+    """
     from inversim.analysis.sweep import parse_vary, run_sweep, spec_from_vary
 
     ev, base, out = _setup(args, evaluator)
@@ -374,8 +400,8 @@ def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         base=base,
         overwrite=args.overwrite,
     )
-    print(res.summary())
     metrics = _metrics_for(args, res.numeric_metrics())
+    print(res.summary(metrics=args.metric))
     files: list[Path] = []
     if not args.no_figures and metrics:
         _sweep_figures(res, metrics[:_MAX_FIGURES], out / "figures", files)
@@ -431,7 +457,20 @@ def _sweep_figures(res: Any, metrics: Sequence[str], figdir: Path, files: list[P
 
 @_guard
 def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
-    """``inversim sensitivity``: local (default), ``--morris`` or ``--sobol``."""
+    """``inversim sensitivity``: local (default), ``--morris`` or ``--sobol``.
+
+    Parameters
+    ----------
+    args
+        Parsed arguments of the subcommand (see :func:`register`).
+    evaluator
+        The model to use instead of loading the inverter model from ``args.design``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 ok, 2 user error, 130 interrupted.
+    """
     import pandas as pd
 
     from inversim.analysis import sensitivity as sa
@@ -568,7 +607,20 @@ def _print_global(df, kind: str, bounds) -> None:
 
 @_guard
 def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
-    """``inversim flock``: Monte Carlo over a flock; tables and figures into ``--out``."""
+    """``inversim flock``: Monte Carlo over a flock; tables and figures into ``--out``.
+
+    Parameters
+    ----------
+    args
+        Parsed arguments of the subcommand (see :func:`register`).
+    evaluator
+        The model to use instead of loading the inverter model from ``args.design``.
+
+    Returns
+    -------
+    int
+        Exit status: 0 ok, 2 user error, 130 interrupted.
+    """
     from inversim.analysis.evaluator import evaluator_units
     from inversim.analysis.population import Population, SexMixture, parse_threshold, run_flock
 
@@ -624,7 +676,7 @@ def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         progress=_progress(args),
         overwrite=args.overwrite,
     )
-    print(res.summary())
+    print(res.summary(metrics=args.metric))
     files = [out / "flock.csv", out / "percentiles.csv", out / "exceedance.csv"]
     if not args.no_figures:
         from inversim.interfaces.plots import sensitivity as plots

@@ -48,6 +48,8 @@ __all__ = [
     "DoublePendulum",
     "build",
     "state",
+    "coefficients",
+    "energy",
     "angles",
     "rates",
     "simulate_angles",
@@ -214,6 +216,57 @@ def build(params: DoublePendulum, theta=(-math.pi / 2, -math.pi / 2), omega=(0.0
     if params.c2 > 0 or always_dampers:
         system.add_rotational_spring_damper("elbow_friction", arm1, arm2, 0.0, params.c2, 0.0)
     return system
+
+
+def coefficients(params: DoublePendulum) -> dict[str, float]:
+    """The combinations of parameters the motion depends on.
+
+    With absolute angles the equations of motion are
+
+    ``J1 a1 + K cos(d) a2 + K sin(d) w2^2 + G1 cos(th1) + c1 w1 - c2 (w2 - w1) = 0``
+
+    ``K cos(d) a1 + J2 a2 - K sin(d) w1^2 + G2 cos(th2) + c2 (w2 - w1) = 0``
+
+    (``d = th1 - th2``; ``w``, ``a`` rates and accelerations), with ``J1`` the inertia of
+    arm 1 about the pivot plus ``m2 l1^2``, ``J2`` that of arm 2 about the elbow,
+    ``K = m2 l1 a2``, ``G1 = (m1 a1 + m2 l1) g``, ``G2 = m2 a2 g`` (``a_i = com_i l_i``).
+    Only their ratios matter: six numbers, so no more than six parameters can be
+    identified from angles.
+
+    Returns
+    -------
+    dict
+        ``J1, J2, K`` (kg m^2), ``G1, G2`` (N m), ``c1, c2`` (N m s/rad).
+    """
+    p = params
+    a1, a2 = p.com1 * p.l1, p.com2 * p.l2
+    return {
+        "J1": p.m1 * a1**2 + p.inertia1 + p.m2 * p.l1**2,
+        "J2": p.m2 * a2**2 + p.inertia2,
+        "K": p.m2 * p.l1 * a2,
+        "G1": (p.m1 * a1 + p.m2 * p.l1) * p.g,
+        "G2": p.m2 * a2 * p.g,
+        "c1": p.c1,
+        "c2": p.c2,
+    }
+
+
+def energy(params: DoublePendulum, theta, omega) -> np.ndarray:
+    """Mechanical energy ``T + V`` (J; ``V = 0`` with both centres of mass at pivot height).
+
+    Parameters
+    ----------
+    params : DoublePendulum
+    theta, omega : array_like, shape (..., 2)
+        Absolute angles (rad) and rates (rad/s) of arms 1 and 2.
+    """
+    c = coefficients(params)
+    th = np.asarray(theta, dtype=float)
+    om = np.asarray(omega, dtype=float)
+    t1, t2, w1, w2 = th[..., 0], th[..., 1], om[..., 0], om[..., 1]
+    kinetic = (0.5 * c["J1"] * w1**2 + 0.5 * c["J2"] * w2**2
+               + c["K"] * np.cos(t1 - t2) * w1 * w2)
+    return kinetic + c["G1"] * np.sin(t1) + c["G2"] * np.sin(t2)
 
 
 def angles(result: Result) -> np.ndarray:

@@ -47,7 +47,7 @@ from ..engine import (
     System,
     simulate,
 )
-from ..engine.dynamics import accelerations
+from ..engine.dynamics import accelerations_entry as accelerations
 from ..engine.types import make_work
 from .inverter_parameters import INVERTER_PARAMETERS
 from .parameters import ParameterError, ParameterSet

@@ -64,7 +64,7 @@ def series_and_summary(model, result):
     cols["pallet_stroke"] = np.einsum("ij,ij->i", surface - axis, n) - p["h_o"]
     # joint angles (paper convention)
     maps = relative_angle_map(p)
-    for i, j in enumerate(JOINTS):
+    for j in JOINTS:
         sign, off = maps[j]
         rel = _angle(result, DISTAL[j]) - _angle(result, PROXIMAL[j])
         cols[f"{j}_angle"] = (rel - off) / sign

@@ -204,7 +204,21 @@ def plot_metric_panels(
     title: str | None = None,
     path: str | os.PathLike | None = None,
 ) -> Figure:
-    """One panel per parameter: a metric against each input of a sample (scatter)."""
+    """One panel per parameter: a metric against each input of a sample (scatter).
+
+    Parameters
+    ----------
+    table
+        A sweep's result table.
+    parameters
+        Input columns, one panel each.
+    metric
+        The metric column.
+    units, display_units
+        See the module docstring.
+    title, path
+        Figure title; file to save to.
+    """
     parameters = list(parameters)
     if not parameters:
         raise ValueError("parameters: at least one is required")
@@ -289,6 +303,10 @@ def plot_heatmap(
             )
         ]
         ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+    if xs.size <= 12:
+        ax.set_xticks(xs, [f"{v:.4g}" for v in xs])
+    if ys.size <= 12:
+        ax.set_yticks(ys, [f"{v:.4g}" for v in ys])
     cb = fig.colorbar(mesh, ax=ax)
     cb.set_label(_label(metric, uz))
     ax.set_xlabel(_label(x, ux))
@@ -310,6 +328,17 @@ def plot_tornado(
     Bars are sorted by magnitude with the error estimate as whiskers; flagged
     (discontinuous) results are hatched and not derivatives; absolute derivatives (zero base
     value) are marked "(abs.)".
+
+    Parameters
+    ----------
+    local
+        Output of :func:`~inversim.analysis.sensitivity.local_sensitivity`.
+    metric
+        The metric (may be omitted when ``local`` holds one metric only).
+    max_bars
+        Largest number of bars (the largest magnitudes are kept).
+    title, path
+        Figure title; file to save to.
     """
     df = local[local["kind"] != "categorical"]
     if metric is None:
@@ -381,6 +410,17 @@ def plot_morris(
     monotonic and non-linear/interacting effects (Garcia Sanchez et al. 2014).  SALib's
     elementary effects are changes of the metric per unit of the normalised range, so μ* and σ
     carry the metric's unit (``units``).
+
+    Parameters
+    ----------
+    result
+        Output of :func:`~inversim.analysis.sensitivity.morris`.
+    metric
+        The metric (may be omitted when ``result`` holds one metric only).
+    units, display_units
+        See the module docstring (the metric's unit labels the axes).
+    title, path
+        Figure title; file to save to.
     """
     df = _one_metric(result, metric)
     metric = df["metric"].iloc[0]
@@ -423,7 +463,17 @@ def plot_sobol(
     title: str | None = None,
     path: str | os.PathLike | None = None,
 ) -> Figure:
-    """First-order (S1) and total (ST) Sobol indices with confidence intervals."""
+    """First-order (S1) and total (ST) Sobol indices with confidence intervals.
+
+    Parameters
+    ----------
+    result
+        Output of :func:`~inversim.analysis.sensitivity.sobol`.
+    metric
+        The metric (may be omitted when ``result`` holds one metric only).
+    title, path
+        Figure title; file to save to.
+    """
     df = _one_metric(result, metric)
     metric = df["metric"].iloc[0]
     k = len(df)
@@ -491,7 +541,9 @@ def _flock_parts(flock: Any) -> tuple[pd.DataFrame, dict[str, float], dict[str, 
 
 
 def _flock_metrics(table: pd.DataFrame, metrics: Sequence[str] | None) -> list[str]:
-    skip = {"bird", "run_id", "ok", "error", "clean", "scale"}
+    from inversim.analysis.population import BIRD_PARAMETERS
+
+    skip = {"bird", "run_id", "ok", "error", "clean", "scale", "live_weight", *BIRD_PARAMETERS}
     if metrics is None:
         metrics = [
             c
@@ -499,8 +551,6 @@ def _flock_metrics(table: pd.DataFrame, metrics: Sequence[str] | None) -> list[s
             if c not in skip
             and pd.api.types.is_numeric_dtype(table[c])
             and not pd.api.types.is_bool_dtype(table[c])
-            and c not in ("live_weight",)
-            and not c.endswith(("_mass", "_length", "_half_height", "hip_to_centre"))
         ]
     metrics = list(metrics)
     for m in metrics:
@@ -590,6 +640,19 @@ def plot_flock_percentiles(
 
     Each panel shows the metric against the percentile of birds, with the 5/25/50/75/95th
     percentiles and the maximum marked and thresholds drawn as horizontal lines.
+
+    Parameters
+    ----------
+    flock
+        A :class:`~inversim.analysis.population.FlockResult` or a per-bird table.
+    metrics
+        Columns to plot (default: every numeric metric, without the body parameters).
+    thresholds
+        ``{metric: limit}`` (SI), drawn as red lines.
+    units, display_units
+        See the module docstring.
+    title, path
+        Figure title; file to save to.
     """
     table, th, un = _flock_parts(flock)
     th.update(thresholds or {})

@@ -1,0 +1,80 @@
+"""Benchmark: the paper's default inversion (t = 0 to the end of the turn).
+
+    python benchmarks/inversion.py [--json] [--repeats N] [--command-runs N]
+
+Reports, on one core, the median wall time of
+
+* ``simulate``: the engine run of a prepared (built, compiled, assembled) default model,
+  with its 2 ms output grid evaluated -- the number to hold against the 10 ms target;
+* ``run_inversion``: everything from parameters to the time series and summary (building,
+  compiling to arrays, assembly, leg preload, simulation, tables);
+* the whole ``inversim run`` command (a fresh process: import, run, writing the tables and
+  all figures), warm numba cache.
+
+Medians of repeated runs; the machine is recorded with the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+
+import _common
+
+_common.single_threaded()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=21)
+    ap.add_argument("--command-runs", type=int, default=5)
+    args = ap.parse_args()
+
+    import numpy as np
+
+    from inversim.engine import simulate
+    from inversim.models.inverter import InverterParameters, prepare, run_inversion
+
+    params = InverterParameters()
+    model, compiled, q, qd, _ = prepare(params)
+    t_eval = np.arange(0.0, params["duration"] + 1e-9, params["output_step"])
+
+    def engine_only():
+        return simulate(compiled, params["duration"], t_eval=t_eval, rtol=params["rtol"],
+                        atol=params["atol"], q0=q, qd0=qd, assemble=False)
+
+    result = engine_only()
+    sim = _common.repeat(engine_only, args.repeats)
+    whole = _common.repeat(lambda: run_inversion(params), args.repeats)
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "inversim.interfaces.cli", "run", "--out", out]
+        command, _ = _common.time_subprocess(cmd, args.command_runs, warmup=1)
+    report = {
+        "benchmark": "inversion",
+        "machine": _common.machine(),
+        "load_average": _common.load_average(),
+        "counters": result.counters,
+        "status": result.status,
+        "simulate_s": sim,
+        "run_inversion_s": whole,
+        "inversim_run_command_s": command,
+        "targets": {"simulate_s": 0.010,
+                    "simulate_met": sim["median"] <= 0.010},
+    }
+    if args.json:
+        _common.print_json(report)
+    else:
+        print(_common.table([
+            ["simulate (engine, 2 ms outputs)", _common.fmt_seconds(sim["median"])],
+            ["run_inversion (whole model run)", _common.fmt_seconds(whole["median"])],
+            ["inversim run (process, figures)", _common.fmt_seconds(command["median"])],
+            ["rhs evaluations", result.counters["rhs_evaluations"]],
+            ["steps (rejected)", f"{result.counters['steps']} ({result.counters['rejected_steps']})"],
+        ], ["what", "median"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

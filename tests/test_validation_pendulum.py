@@ -1,0 +1,196 @@
+"""The double-pendulum validation example (issue 5): engine model, identification, real data.
+
+* The engine model (``inversim.models.double_pendulum``) against the independent
+  minimal-coordinate reference in ``tests/reference/double_pendulum.py``.
+* Identification on a simulated, noise-added trajectory recovers the known parameters
+  within the reported confidence intervals.
+* On the real video data (read in place: ``$INVERSIM_PENDULUM_DATA`` or
+  ``../shared/data/ibm-double-pendulum`` beside the checkout; skipped, naming the folder,
+  where it is absent) the fitted model predicts held-out runs longer than the same model
+  with default parameters -- a comparison, not a hard-coded number.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from inversim.engine import simulate
+from inversim.models.double_pendulum import (
+    DoublePendulum,
+    angles,
+    build,
+    coefficients,
+    energy,
+    rates,
+    simulate_angles,
+    state,
+)
+
+try:  # repository root on sys.path (``python -m pytest`` from the root)
+    from tests.reference import double_pendulum as reference
+except ModuleNotFoundError:  # pytest's rootdir-less "prepend" import of tests/
+    from reference import double_pendulum as reference
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "double_pendulum_validation.py"
+
+
+def _example():
+    name = "double_pendulum_validation"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, EXAMPLE)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+V = _example()
+
+# a pendulum unlike uniform bars: light second arm, large inertia, friction at both joints
+TRUE = DoublePendulum(l1=0.15, l2=0.115, m1=1.0, m2=0.2, gyration1=0.5, gyration2=0.48,
+                      c1=8e-4, c2=1.4e-4)
+
+
+# --------------------------------------------------------------------------------------------
+# the engine model
+# --------------------------------------------------------------------------------------------
+
+
+def test_engine_model_matches_minimal_coordinate_reference():
+    t = np.linspace(0.0, 2.0, 401)
+    th0, om0 = (-2.0, 0.4), (5.0, -8.0)
+    engine = simulate_angles(TRUE, th0, om0, t, rtol=1e-12, atol=1e-13)
+    ref = reference.simulate(TRUE.reference_params(), th0, om0, t)
+    assert np.max(np.abs(engine - ref["theta"])) <= 1e-8
+    # energy of the model's own formula against the reference's; it decays with friction
+    e = energy(TRUE, engine, np.gradient(engine, t, axis=0))
+    e_ref = reference.energy(TRUE.reference_params(), ref["theta"], ref["omega"])
+    np.testing.assert_allclose(energy(TRUE, ref["theta"], ref["omega"]), e_ref, atol=1e-12)
+    assert e[-1] < e[0]
+
+
+def test_engine_model_state_markers_and_mass_scaling():
+    p = TRUE.replace(com1=0.4, com2=0.6)
+    th, om = (0.3, -1.2), (2.0, -3.0)
+    result = simulate(build(p, theta=th, omega=om), 0.5, t_eval=[0.0, 0.5])
+    assert result.assembly is None or np.max(np.abs(result.assembly.moved)) < 1e-12
+    np.testing.assert_allclose(angles(result)[0], th, atol=1e-12)
+    np.testing.assert_allclose(rates(result)[0], om, atol=1e-12)
+    elbow = result.point("arm1", "elbow")
+    np.testing.assert_allclose(result.point("arm2", "elbow"), elbow, atol=1e-9)
+    np.testing.assert_allclose(np.hypot(*result.point("arm1", "pivot").T), 0.0, atol=1e-9)
+    np.testing.assert_allclose(np.hypot(*(result.point("arm2", "tip") - elbow).T), p.l2,
+                               rtol=1e-9)
+    # only mass ratios matter: scaling masses and friction leaves the angles unchanged
+    heavy = p.replace(m1=3.0 * p.m1, m2=3.0 * p.m2, c1=3.0 * p.c1, c2=3.0 * p.c2)
+    t = np.linspace(0.0, 1.0, 101)
+    np.testing.assert_allclose(simulate_angles(heavy, th, om, t),
+                               simulate_angles(p, th, om, t), atol=1e-7)
+    c = coefficients(p)
+    assert c["K"] == pytest.approx(p.m2 * p.l1 * 0.6 * p.l2)
+    q, qd = state(p, th, om)
+    assert q.shape == qd.shape == (6,)
+    with pytest.raises(ValueError, match="l1"):
+        DoublePendulum(l1=-1.0, l2=0.1)
+
+
+# --------------------------------------------------------------------------------------------
+# identification on a simulated test bed
+# --------------------------------------------------------------------------------------------
+
+
+def _synthetic_run(noise: float, seed: int = 1, duration: float = 6.0):
+    t = np.arange(int(duration * V.FRAME_RATE) + 1) / V.FRAME_RATE
+    q0, qd0 = state(TRUE, (0.4, 0.9), (3.0, -4.0))
+    res = simulate(build(TRUE, always_dampers=True).compile(), float(t[-1]), t_eval=t, q0=q0,
+                   qd0=qd0, rtol=1e-11, atol=1e-13, assemble=False)
+    th, om = angles(res), rates(res)
+    rng = np.random.default_rng(seed)
+    measured = th + rng.normal(0.0, noise, th.shape)
+    # the measured angles are noisy; the window start states are taken as known exactly, so
+    # the residuals are the added noise only and the intervals' assumptions hold
+    return V.Run.from_angles("simulated", t, measured, th, om, TRUE.l2 / TRUE.l1)
+
+
+def test_identification_recovers_simulated_parameters_within_intervals():
+    run = _synthetic_run(noise=0.003)
+    starts = V.window_starts(run, (0.0, 6.0), 0.5, 0.2)
+    truth = np.array([TRUE.l1, TRUE.m2, TRUE.gyration1, TRUE.gyration2, TRUE.c1, TRUE.c2])
+    x0 = truth * np.array([1.1, 0.85, 0.9, 1.1, 0.5, 2.0])
+
+    def residuals(x):
+        return V.window_residuals(V.pendulum(x, run), run, starts, 0.2)
+
+    fit = V.identify(residuals, x0, names=list(V.NAMES), bounds=(V.LOWER, V.UPPER),
+                     x_scale=[0.1, 0.2, 0.1, 0.1, 1e-4, 1e-4])
+    assert fit.success and fit.rank == 6
+    assert fit.residual_summary["rms"] == pytest.approx(0.003, rel=0.1)  # the noise
+    inside = (fit.ci_low <= truth) & (truth <= fit.ci_high)
+    assert inside.all(), f"outside their 95 % intervals: {np.array(V.NAMES)[~inside]}\n{fit}"
+    rel = fit.se[:4] / truth[:4]
+    assert np.all(rel < 0.02)  # the inertial parameters are well determined
+
+
+# --------------------------------------------------------------------------------------------
+# the real data
+# --------------------------------------------------------------------------------------------
+
+
+def test_missing_data_is_named(tmp_path):
+    msg = V.missing_data(tmp_path / "nowhere")
+    assert "nowhere" in msg and "not found" in msg
+    (tmp_path / "run0.csv").write_text("0,0,0,0,0,0\n")
+    msg = V.missing_data(tmp_path)
+    assert "run1.csv" in msg and "run0.csv" not in msg
+
+
+@pytest.fixture(scope="module")
+def real_runs():
+    folder = V.data_folder()
+    msg = V.missing_data(folder, runs=("run0", "run1", "run3"))
+    if msg:
+        pytest.skip(msg)
+    return {name: V.load_run(folder, name) for name in ("run0", "run1", "run3")}
+
+
+def test_real_data_calibration(real_runs):
+    for name, run in real_runs.items():
+        assert run.quality.n_frames > 10000
+        assert sum(run.quality.missing.values()) == 0
+        assert run.quality.rigid[("pivot", "elbow")].sd < 2.0  # px: rigid arms
+        # the camera was on its side: gravity points along the image x axis
+        assert abs(abs(run.gravity_rotation_deg) - 90.0) < 3.0, name
+        ok = np.isfinite(run.omega[:, 0])
+        assert ok.mean() > 0.99
+    # the two camera settings: different pixel lengths, the same arm-length ratio
+    assert real_runs["run0"].l1_px - real_runs["run3"].l1_px > 8.0
+    assert real_runs["run0"].length_ratio == pytest.approx(real_runs["run3"].length_ratio,
+                                                           rel=0.003)
+
+
+def test_real_data_fitted_model_beats_default_on_held_out_runs(real_runs):
+    # a quick version of the example's fit: part of run 0 only
+    fit = V.identify_parameters(real_runs["run0"], span=(0.0, 8.0), spacing=0.5,
+                                windows=(0.1, 0.2), log=lambda *a: None)
+    assert fit.identification.success
+    x_fit = fit.physical
+    x_scaled = V.DEFAULT_X.copy()
+    x_scaled[0] = x_fit[0]
+    for name in ("run1", "run3"):  # held out; one from each camera setting
+        run = real_runs[name]
+        starts = V.horizon_starts(run, spacing=2.0, duration=1.5)
+        fitted = V.horizons(x_fit, run, starts, threshold=0.1, duration=1.5)
+        default = V.horizons(V.DEFAULT_X, run, starts, threshold=0.1, duration=1.5)
+        scaled = V.horizons(x_scaled, run, starts, threshold=0.1, duration=1.5)
+        assert np.median(fitted) > np.median(default), name
+        assert np.median(fitted) > np.median(scaled), name
+        assert np.mean(fitted > default) > 0.5, name  # and from most starts
+    assert math.isfinite(fit.identification.se[0])
