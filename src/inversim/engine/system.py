@@ -405,14 +405,15 @@ class System:
 
     def add_ellipse_line_contact(self, name, line_body, line_point, line_normal, ellipse_body,
                                  centre, semi_axes, axis_angle: float = 0.0, offset: float = 0.0,
-                                 *, initially_active: bool = True,
+                                 *, half_length: float = 0.0, initially_active: bool = True,
                                  restitution: float = 0.0) -> Element:
         """Frictionless unilateral contact between an ellipse on ``ellipse_body`` and a line of
         ``line_body``; the multiplier is the normal force ``f_n >= 0``.
 
         ``line_normal`` (body frame of the line body) points to the side where the ellipse is;
         ``semi_axes = (a, b)`` with ``a`` along the ellipse axis at ``axis_angle`` in the
-        ellipse body's frame; ``offset`` is a clearance kept between them (m).
+        ellipse body's frame; ``offset`` is a clearance kept between them (m); ``half_length``
+        (m, 0 = unbounded) makes the line a segment of that half length about ``line_point``.
         """
         a = self.body(line_body)
         b = self.body(ellipse_body)
@@ -425,7 +426,8 @@ class System:
             raise ModelError(f"{name}: semi_axes = {semi_axes!r} m; both must be > 0")
         return self._constraint(Element(
             name, "ellipse_line_contact", [b.index, a.index],
-            [*pc, float(axis_angle), sa, sb, *pa, nx, ny, float(offset)], (b.index, a.index),
+            [*pc, float(axis_angle), sa, sb, *pa, nx, ny, float(offset),
+             max(_finite(f"{name}: half_length", half_length), 0.0)], (b.index, a.index),
             unilateral=True, initially_active=initially_active,
             restitution=_restitution(name, restitution), row_labels=("normal",)))
 

@@ -87,7 +87,7 @@ def format_summary(run) -> str:
            f"  (pallet at {s['lift_off_pallet_angle_deg']:.1f} deg)"),
         f"  back onto the pallet   {t(s['recontact_time'])}",
         f"  legs stretched         {t(s['legs_stretched_time'])}"
-        + (f"  ({s['legs_stretched_joint']} reached its limit)" if s["legs_stretched_joint"]
+        + (f"  ({s['legs_stretched_joint']} the last joint to straighten)" if s["legs_stretched_joint"]
            else ""),
         f"  body angle min / final {s['body_angle_min_deg']:.1f} deg at "
         f"{s['body_angle_min_time']:.3f} s / {s['final_body_angle_deg']:.1f} deg",

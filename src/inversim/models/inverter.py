@@ -210,6 +210,7 @@ def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
     # --- contact regions
     s.add_ellipse_line_contact("contact", pallet, "surface", (0.0, -1.0), body, "centre",
                                (lam, eta), axis_angle=0.0, offset=p["s_h"],
+                               half_length=0.5 * p["pallet_width"],
                                restitution=p["contact_restitution"])
     # stop: the body may advance (towards -x of the pallet frame, the direction of travel at
     # the start) but not go back

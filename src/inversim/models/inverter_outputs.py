@@ -22,7 +22,7 @@ import numpy as np
 
 from .inverter import JOINTS, relative_angle_map
 
-STRETCH_THRESHOLD = 0.95
+STRETCH_THRESHOLD = 0.99
 DISTAL = {"toe": "foot", "ankle": "shank", "knee": "thigh", "hip": "body"}
 PROXIMAL = {"toe": "pallet", "ankle": "foot", "knee": "shank", "hip": "thigh"}
 # limb whose axis defines "along": the segment above the joint, except the hip (thigh)
@@ -148,7 +148,7 @@ def _summary(model, result, s) -> dict:
     limit_events = [{"time": e.time, "element": e.element, "event": e.kind}
                     for e in result.events if "_limit." in e.element]
     # legs stretched (the paper's singularity, Figs. 7-8): the toe-to-hip distance reaches
-    # STRETCH_THRESHOLD of the leg's length l1 + l2 + l3 while the body is free; the joint
+    # STRETCH_THRESHOLD (99 %) of the leg's length l1 + l2 + l3 while the body is free; the joint
     # named is the leg joint then closest to straight
     rho = s["leg_stretch"].to_numpy()
     free = s["region"].to_numpy() != 1

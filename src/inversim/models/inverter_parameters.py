@@ -49,7 +49,8 @@ INVERTER_PARAMETERS: list[Parameter] = [
     _p("trolley_mass", "m_t", 1.1, "kg", "kg", "mass of the trolley", "design", **POSITIVE),
     _p("pallet_mass", "m_p", 3.4, "kg", "kg", "mass of the pallet", "design", **POSITIVE),
     _p("pallet_width", "", 0.15, "m", "mm",
-       "pallet width along the track, used only for its inertia (plate m w^2/12)", "design",
+       "pallet width along the track: the contact surface spans it, centred on the pallet axis; "
+       "also its inertia (plate m w^2/12)", "design",
        "chosen", **POSITIVE),
     _p("straight_run_length", "", 0.6, "m", "mm",
        "length modelled of the straight runs before and after the turn", "design", "chosen",

@@ -7,9 +7,15 @@ point of the line, ``n_A`` its unit normal (pointing towards the ellipse side) a
 the clearance between the line and the ellipse's nearest point; declared unilateral it is a
 frictionless contact whose multiplier is the normal force ``f_n`` (the paper's Eq. 11).
 
+The line may be a segment: with ``half_length > 0`` it spans ``half_length`` either side
+of ``p_A``.  Where the ellipse's nearest point lies beyond an end, the residual is
+``max(gap, excess)`` with ``excess`` the distance past the end along the line, so a body
+beside the segment cannot touch it (a released contact only closes over the segment).
+
 Integer parameters ``(body_b, body_a)``; floats ``(u_c, v_c, axis_angle, a, b, u_p, v_p, n_x,
-n_y, offset)``: centre and axis angle in B's frame, the semi-axes, the line point and unit
-normal in A's frame, and a constant offset (the paper's ``s_h``).
+n_y, offset, half_length)``: centre and axis angle in B's frame, the semi-axes, the line point
+and unit normal in A's frame, a constant offset (the paper's ``s_h``) and the segment's half
+length (0: an unbounded line).
 """
 
 from __future__ import annotations
@@ -45,8 +51,19 @@ def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gam
     dx, dy = cbx - pax, cby - pay
     dvx, dvy = vcx - vpx, vcy - vpy
     psi = math.atan2(ny, nx) - (tb + cf[c, 2])
-    h, h1, h2 = half_extent(psi, cf[c, 3], cf[c, 4])
-    phi[r] = nx * dx + ny * dy - h - cf[c, 9]
+    a_, b_ = cf[c, 3], cf[c, 4]
+    h, h1, h2 = half_extent(psi, a_, b_)
+    gap = nx * dx + ny * dy - h - cf[c, 9]
+    half = cf[c, 10]
+    if half > 0.0:
+        # nearest point of the ellipse: centre - R (a^2 cos psi, b^2 sin psi) / h
+        ang = tb + cf[c, 2]
+        sx, sy = rotate(ang, a_ * a_ * math.cos(psi) / h, b_ * b_ * math.sin(psi) / h)
+        along = -ny * (dx - sx) + nx * (dy - sy)
+        excess = abs(along) - half
+        if excess > gap:
+            gap = excess
+    phi[r] = gap
     phit[r] = 0.0
     set_row(jac, rows_body, r, 0, bb, nx, ny, -nx * rcy + ny * rcx + h1)
     set_row(jac, rows_body, r, 1, ba, -nx, -ny,

@@ -1,0 +1,53 @@
+"""Design studies on the real inverter model: sweeps equal single runs, the pallet sag's
+sensitivity to its spring equals the hand-derived value, failed designs are recorded."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from inversim.analysis.metrics import InversionEvaluator
+from inversim.analysis.sensitivity import local_sensitivity
+from inversim.analysis.sweep import Grid, ListSpec, run_sweep
+
+SHORT = {"duration": "0.6 s"}  # through lift-off: enough for these checks, and quick
+
+
+@pytest.fixture(scope="module")
+def evaluator():
+    return InversionEvaluator(SHORT)
+
+
+def test_sweep_rows_equal_single_runs(evaluator):
+    values = [evaluator.to_si("v_g", v) for v in ("0.40 m/s", "0.457 m/s", "0.52 m/s")]
+    result = run_sweep(evaluator, Grid({"chain_speed": values}), workers=1, progress=False)
+    table = result.table
+    assert list(table["ok"]) == [True, True, True]
+    for _, row in table.iterrows():
+        single = evaluator({"chain_speed": row["chain_speed"]})
+        for key in ("lift_off_time", "slide_time", "hip_force_peak", "peak_chain_force"):
+            assert row[key] == pytest.approx(single[key], rel=0, abs=0), key
+    # faster chain: the body lifts off earlier
+    assert table["lift_off_time"].is_monotonic_decreasing
+
+
+def test_static_sag_sensitivity_to_spring_is_minus_one(evaluator):
+    # h = -W g / k_p  =>  (dh/dk_p) (k_p / h) = -1 exactly
+    frame = local_sensitivity(evaluator, ["pallet_spring_stiffness"],
+                              metrics=["pallet_static_sag"], rel_step=1e-2)
+    row = frame.iloc[0]
+    assert row["kind"] == "normalized" and not row["discontinuous"]
+    assert row["sensitivity"] == pytest.approx(-1.0, abs=1e-6)
+    # the step-halving error estimate is reported and consistent with the true error
+    assert abs(row["sensitivity"] + 1.0) <= max(3 * row["sensitivity_error"], 1e-9)
+
+
+def test_impossible_design_is_recorded_and_the_rest_complete(evaluator):
+    spec = ListSpec([{"link_length": 0.100}, {"link_length": 0.020}, {"link_length": 0.105}])
+    table = run_sweep(evaluator, spec, workers=1, progress=False).table
+    assert list(table["ok"]) == [True, False, True]
+    assert "link_length d1 = 20 mm cannot reach" in table["error"].iloc[1]
+    assert math.isfinite(table["lift_off_time"].iloc[2])
+    assert np.isnan(table["lift_off_time"].iloc[1])
