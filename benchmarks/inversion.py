@@ -61,15 +61,15 @@ def main() -> int:
         "run_inversion_s": whole,
         "inversim_run_command_s": command,
         "targets": {"simulate_s": 0.010,
-                    "simulate_met": sim["median"] <= 0.010},
+                    "simulate_met": sim["median_s"] <= 0.010},
     }
     if args.json:
         _common.print_json(report)
     else:
         print(_common.table([
-            ["simulate (engine, 2 ms outputs)", _common.fmt_seconds(sim["median"])],
-            ["run_inversion (whole model run)", _common.fmt_seconds(whole["median"])],
-            ["inversim run (process, figures)", _common.fmt_seconds(command["median"])],
+            ["simulate (engine, 2 ms outputs)", _common.fmt_seconds(sim["median_s"])],
+            ["run_inversion (whole model run)", _common.fmt_seconds(whole["median_s"])],
+            ["inversim run (process, figures)", _common.fmt_seconds(command["median_s"])],
             ["rhs evaluations", result.counters["rhs_evaluations"]],
             ["steps (rejected)", f"{result.counters['steps']} ({result.counters['rejected_steps']})"],
         ], ["what", "median"]))

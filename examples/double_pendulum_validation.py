@@ -22,8 +22,8 @@ The workflow, one function per step (reusable for another test bed):
 2. :func:`identify_parameters` -- fit the unknowns (``L1`` in m, i.e. the metric scale;
    ``m2/m1``; the radii of gyration; viscous friction at both joints) on part of one run:
    many short windows (multiple shooting, each started from the measured state), lengthened
-   step by step (0.1 -> 0.2 -> 0.3 s), plus the energy balance over the same interval, which
-   is what pins down friction.
+   step by step (0.1 -> 0.2 -> 0.3 -> 0.5 s), plus the energy balance over the same
+   interval, which sees friction best.
 3. :func:`horizons` -- from measured initial states on runs not used for the fit, how long
    the prediction stays within a stated angle error, for the fitted model and for the same
    model with default parameters.
@@ -319,9 +319,11 @@ def predict(p: DoublePendulum, run: Run, i0: int, n: int,
 def window_starts(run: Run, span: tuple[float, float], spacing: float,
                   length: float) -> np.ndarray:
     """Sample indices every ``spacing`` s in ``span`` where a window of ``length`` s fits
-    and the measured state is finite."""
+    and the measured state is finite; not before the Savitzky-Golay filter has its full,
+    centred window (half a window from the start of the record)."""
     n = int(round(length * FRAME_RATE)) + 1
-    idx = np.arange(run.index(span[0]), run.index(span[1]) - n + 2,
+    first = max(run.index(span[0]), run.sg[0] // 2)
+    idx = np.arange(first, run.index(span[1]) - n + 2,
                     max(int(round(spacing * FRAME_RATE)), 1))
     idx = idx[idx + n <= run.t.size]
     ok = np.all(np.isfinite(run.theta_smooth[idx]) & np.isfinite(run.omega[idx]), axis=1)
@@ -423,7 +425,7 @@ ROLL_BOUND = math.radians(5.0)
 
 
 def identify_parameters(run: Run, span=(0.0, 20.0), spacing: float = 0.5,
-                        windows=(0.1, 0.2, 0.3), x0=None, fit_roll: bool = True,
+                        windows=(0.1, 0.2, 0.3, 0.5), x0=None, fit_roll: bool = False,
                         log=print) -> Fit:
     """Identify :data:`NAMES` (and the run's gravity-direction correction) on part of a run.
 
@@ -554,6 +556,15 @@ def refit(fit: Fit, run: Run, span: tuple[float, float], log=print) -> Identific
     log(f"  refit on t = {span[0]:g}-{span[1]:g} s: " + ", ".join(
         f"{n} {v:.4g}" for n, v in zip(names, ident.x, strict=True)))
     return ident
+
+
+def roll_check(fit: Fit, run: Run) -> Identification:
+    """The gravity-direction correction (rad) the fit run's windows ask for with the fitted
+    parameters held: a check of the calibration's gravity direction from the tracks."""
+    p = pendulum(fit.x, run)
+    return identify(lambda z: window_residuals(p, run.rotated(float(z[0])), fit.starts,
+                                               fit.window),
+                    [0.0], names=["roll"], bounds=([-ROLL_BOUND], [ROLL_BOUND]), x_scale=[0.01])
 
 
 # --------------------------------------------------------------------------------------------
@@ -809,7 +820,7 @@ def machine() -> dict:
 
 
 def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
-              span=(0.0, 20.0), spacing=0.5, windows=(0.1, 0.2, 0.3),
+              span=(0.0, 20.0), spacing=0.5, windows=(0.1, 0.2, 0.3, 0.5),
               threshold: float = 0.1, duration: float = 3.0, start_spacing: float = 0.5,
               example_run="run1", log=print) -> dict:
     """The whole validation; returns the report (also written to ``out``).
@@ -868,6 +879,11 @@ def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
     mid = 0.5 * (span[0] + span[1])
     halves = {f"{a:g}-{b:g} s": refit(fit, runs[fit_run], (a, b), log=log).values
               for a, b in ((span[0], mid), (mid, span[1]))}
+    roll = roll_check(fit, runs[fit_run])
+    log(f"gravity-direction check on {fit_run}: the windows ask for a rotation of "
+        f"{math.degrees(roll.x[0]):+.3f} deg (95 % interval {math.degrees(roll.ci_low[0]):+.3f}"
+        f" .. {math.degrees(roll.ci_high[0]):+.3f}); rms {roll.residual_summary['rms']:.4g} "
+        f"rad against {fit.sigma_angle:.4g} without it")
     x_fit = fit.physical
     x_scaled = DEFAULT_X.copy()
     x_scaled[0] = x_fit[0]
@@ -948,6 +964,10 @@ def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
                 "table": ident.table().to_dict("records"), "notes": ident.notes,
                 "residuals": ident.residual_summary, "correlation": ident.corr,
                 "roll_deg": math.degrees(fit.roll),
+                "roll_check": {"deg": math.degrees(roll.x[0]),
+                               "ci_deg": [math.degrees(roll.ci_low[0]),
+                                          math.degrees(roll.ci_high[0])],
+                               "rms_rad": roll.residual_summary["rms"]},
                 "energy_only_friction": fit.energy_friction.table().to_dict("records"),
                 "halves": halves,
                 "sigma_angle_rad": fit.sigma_angle, "sigma_energy": fit.sigma_energy,

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
 
 from inversim.engine import simulate
 from inversim.models.double_pendulum import (
@@ -129,12 +130,16 @@ def test_identification_recovers_simulated_parameters_within_intervals():
     def residuals(x):
         return V.window_residuals(V.pendulum(x, run), run, starts, 0.2)
 
+    # 99 % intervals: six parameters each inside its 95 % interval happens only 74 % of the
+    # time (over seeds 1-6 the errors / se behaved like standard normal draws, max 2.1)
     fit = V.identify(residuals, x0, names=list(V.NAMES), bounds=(V.LOWER, V.UPPER),
-                     x_scale=[0.1, 0.2, 0.1, 0.1, 1e-4, 1e-4])
+                     x_scale=[0.1, 0.2, 0.1, 0.1, 1e-4, 1e-4], confidence=0.99)
     assert fit.success and fit.rank == 6
     assert fit.residual_summary["rms"] == pytest.approx(0.003, rel=0.1)  # the noise
     inside = (fit.ci_low <= truth) & (truth <= fit.ci_high)
-    assert inside.all(), f"outside their 95 % intervals: {np.array(V.NAMES)[~inside]}\n{fit}"
+    assert inside.all(), f"outside their 99 % intervals: {np.array(V.NAMES)[~inside]}\n{fit}"
+    d = fit.x - truth  # jointly: the Mahalanobis distance against chi-square(6)
+    assert d @ np.linalg.solve(fit.cov, d) < chi2.ppf(0.99, 6)
     rel = fit.se[:4] / truth[:4]
     assert np.all(rel < 0.02)  # the inertial parameters are well determined
 

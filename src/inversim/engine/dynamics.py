@@ -23,7 +23,7 @@ from .forces import dispatch as force_dispatch
 RANK_TOLERANCE = 1e-10
 
 
-@njit
+@njit(cache=True)
 def assemble_rows(model, data, work, t, q, qd):
     """Evaluate every active constraint into the compact rows of ``work``; return the count."""
     r = 0
@@ -41,7 +41,7 @@ def assemble_rows(model, data, work, t, q, qd):
     return r
 
 
-@njit
+@njit(cache=True)
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
     """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
     constraint_dispatch(
@@ -50,7 +50,7 @@ def evaluate_constraint(model, data, work, c, t, q, qd, r):
     )
 
 
-@njit
+@njit(cache=True)
 def applied_forces(model, t, q, qd, Q, energy):
     """Gravity plus every force element into ``Q``; energies into ``energy``."""
     nb = model.n_bodies
@@ -77,7 +77,7 @@ def applied_forces(model, t, q, qd, Q, energy):
     energy[3] = grav
 
 
-@njit
+@njit(cache=True)
 def jac_times(work, m, x, out):
     """``out = Phi_q x`` over the first ``m`` compact rows."""
     for i in range(m):
@@ -91,7 +91,7 @@ def jac_times(work, m, x, out):
         out[i] = s
 
 
-@njit
+@njit(cache=True)
 def add_jac_transpose(work, m, lam, scale, out):
     """``out += scale * M^-1 Phi_q^T lam`` if ``scale`` is the inverse mass, else plain."""
     for i in range(m):
@@ -107,7 +107,7 @@ def add_jac_transpose(work, m, lam, scale, out):
                 out[3 * b + 2] += scale[3 * b + 2] * work.jac[i, o + 2] * li
 
 
-@njit
+@njit(cache=True)
 def build_schur(model, work, m):
     """``S = Phi_q M^-1 Phi_q^T`` into ``work.S[:m, :m]``."""
     S = work.S
@@ -130,7 +130,7 @@ def build_schur(model, work, m):
             S[j, i] = s
 
 
-@njit
+@njit(cache=True)
 def factor(work, m):
     """Cholesky of ``S`` into ``L``; returns the number of vanishing pivots (rank loss)."""
     S = work.S
@@ -156,7 +156,7 @@ def factor(work, m):
     return deficient
 
 
-@njit
+@njit(cache=True)
 def solve_factored(work, m, b, x):
     """Solve ``S x = b`` with the Cholesky factor (full rank)."""
     L = work.L
@@ -172,7 +172,7 @@ def solve_factored(work, m, b, x):
         x[i] = s / L[i, i]
 
 
-@njit
+@njit(cache=True)
 def solve_min_norm(work, m, b, x):
     """Minimum-norm least-squares solution of ``S x = b`` (``S`` symmetric, rank deficient)."""
     S = np.ascontiguousarray(work.S[:m, :m])
@@ -191,7 +191,7 @@ def solve_min_norm(work, m, b, x):
             x[i] += v[i, k] * proj
 
 
-@njit
+@njit(cache=True)
 def solve_schur(work, m, b, x):
     """Factor ``S`` and solve ``S x = b``; returns the rank deficiency."""
     if m == 0:
@@ -204,7 +204,7 @@ def solve_schur(work, m, b, x):
     return deficient
 
 
-@njit
+@njit(cache=True)
 def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m."""
     nq = q.shape[0]

@@ -24,7 +24,7 @@ from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_V
 EVENT_TIME_TOLERANCE = 1e-13
 
 
-@njit
+@njit(cache=True)
 def guard_values(model, data, work, t, y, out):
     """Every guard at ``(t, y)`` into ``out``.  Computes the multipliers once."""
     ng = model.guard_kind.shape[0]
@@ -73,7 +73,7 @@ def guard_values(model, data, work, t, y, out):
     _ = qdd
 
 
-@njit
+@njit(cache=True)
 def crossed(direction, before, after):
     """Whether a guard went from ``before`` to ``after`` through zero in ``direction``."""
     falling = before > 0.0 and after <= 0.0

@@ -34,7 +34,7 @@ STATUS_PROJECTION_FAILED = -4
 N_EXTRA = 3  # work integrals appended to the state
 
 
-@njit
+@njit(cache=True)
 def rhs(model, data, work, t, y, ydot):
     """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
     nq = model.mass.shape[0]
@@ -50,7 +50,7 @@ def rhs(model, data, work, t, y, ydot):
     return m
 
 
-@njit
+@njit(cache=True)
 def dense(y0, y1, f0, f1, K, p, h, theta, out):
     """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
     n = y0.shape[0]
@@ -78,7 +78,7 @@ def dense(y0, y1, f0, f1, K, p, h, theta, out):
             out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
-@njit
+@njit(cache=True)
 def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span):
     """Hairer-Wanner's starting step (as scipy's ``select_initial_step``)."""
     n = y0.shape[0]
@@ -107,7 +107,7 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
     return min(100 * h0, h1, t_span, max_step)
 
 
-@njit
+@njit(cache=True)
 def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp, gtmp):
     """Illinois iteration for guard ``g`` on the step; returns ``(theta_left, theta_right)``."""
     a, b = 0.0, 1.0

@@ -1,15 +1,19 @@
-"""How the numba kernels are compiled: inner kernels inline, entry points cached.
+"""How the numba kernels are compiled and cached.
 
-A call into a function that numba loaded from its on-disk cache cannot be inlined (only its
-object code is there) and costs a reference-count round trip per array argument: with the
-dozens of arrays of ``Model``, ``Data`` and ``Work`` that is about a microsecond per call,
-measured, more than a whole revolute joint.  So every kernel used *inside* the right-hand side
-is a plain ``@njit`` function, compiled into the entry point that calls it, where LLVM inlines
-it; only the functions Python calls (``integrate``, ``evaluate_outputs``, ``project_entry``
-...) are ``@entry``: ``njit(cache=True)``, compiled once per machine and loaded from the cache
-afterwards.  A function needed in both roles has a plain version and an ``_entry`` twin.
-numba keys each cache on its own source file: after editing an inner kernel, clear the caches
-(``make clean-cache``) so the entry points that inline it are rebuilt.
+Every kernel is ``njit(cache=True)``: compiled once per machine, loaded from numba's on-disk
+cache afterwards.  Python calls a few of them (``integrate``, ``evaluate_outputs``, the
+``*_entry`` names); :func:`entry` marks those.
+
+Measured trade-off (``benchmarks/README.md``): a call between separately cached kernels
+cannot be inlined and costs a reference-count round trip per array argument, so the
+right-hand side pays a few microseconds of call overhead; compiling the inner kernels into
+each entry point instead (so LLVM may inline them) made the cached objects ten times larger
+(4.5 MB), a fresh process then took 4 s instead of 0.5 s to load them, and the kernels did
+not get faster because the dispatchers are too large to be inlined.  The next step is a
+model-specific right-hand side generated as one kernel (see the issue notes).
+
+numba keys each cache on its own source file: after editing a kernel, clear the caches
+(``make clean-cache``) so that the kernels calling it are rebuilt.
 """
 
 from __future__ import annotations
@@ -18,5 +22,7 @@ from numba import njit
 
 
 def entry(fn):
-    """Compile ``fn`` (a Python function or a numba dispatcher) as a cached entry point."""
-    return njit(cache=True)(getattr(fn, "py_func", fn))
+    """A cached kernel for calls from Python (the kernel itself when it already is one)."""
+    if hasattr(fn, "py_func"):
+        return fn
+    return njit(cache=True)(fn)

@@ -16,7 +16,7 @@ import math
 from numba import njit
 
 
-@njit
+@njit(cache=True, inline="always")
 def rotate(theta, u, v):
     """Body-frame vector ``(u, v)`` expressed in ground: ``R(theta) (u, v)``."""
     c = math.cos(theta)
@@ -24,7 +24,7 @@ def rotate(theta, u, v):
     return c * u - s * v, s * u + c * v
 
 
-@njit
+@njit(cache=True, inline="always")
 def body_pose(q, qd, b):
     """``(x, y, theta, vx, vy, omega)`` of body ``b``; ground returns zeros."""
     if b < 0:
@@ -33,7 +33,7 @@ def body_pose(q, qd, b):
     return q[k], q[k + 1], q[k + 2], qd[k], qd[k + 1], qd[k + 2]
 
 
-@njit
+@njit(cache=True, inline="always")
 def point(q, qd, b, u, v):
     """Ground position, velocity and lever arm of the body point ``(u, v)`` of body ``b``.
 
@@ -48,7 +48,7 @@ def point(q, qd, b, u, v):
     return q[k] + rx, q[k + 1] + ry, qd[k] - w * ry, qd[k + 1] + w * rx, rx, ry, w
 
 
-@njit
+@njit(cache=True, inline="always")
 def set_row(jac, rows_body, r, slot, b, cx, cy, ct):
     """Write the Jacobian coefficients of body ``b`` into row ``r``, slot 0 or 1."""
     rows_body[r, slot] = b

@@ -58,7 +58,7 @@ SMOOTH_RAMP = 3
 
 
 # ======================================================================= numba core
-@numba.njit
+@numba.njit(cache=True)
 def _find_interval(blob, base, n, t):
     """Largest j in [0, n-2] with blob[base + j] <= t (the times are increasing)."""
     lo = 0
@@ -72,7 +72,7 @@ def _find_interval(blob, base, n, t):
     return lo
 
 
-@numba.njit
+@numba.njit(cache=True)
 def _tabulated_eval(blob, t, cubic):
     n = int(blob[1])
     times = 2
@@ -122,7 +122,7 @@ def _tabulated_eval(blob, t, cubic):
     return value, d1, d2
 
 
-@numba.njit
+@numba.njit(cache=True)
 def profile_eval(blob, t):
     """Value and first and second time derivatives of the compiled profile at time ``t``.
 

@@ -16,7 +16,7 @@ from .jit import entry
 from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
 
 
-@njit
+@njit(cache=True)
 def max_abs(x, m):
     v = 0.0
     for i in range(m):
@@ -26,7 +26,7 @@ def max_abs(x, m):
     return v
 
 
-@njit
+@njit(cache=True)
 def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     """Project ``q`` then (if ``velocities``) ``qd`` in place.
 
@@ -73,7 +73,7 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     return before, after, vel_before, it, converged
 
 
-@njit
+@njit(cache=True)
 def residuals(model, data, work, t, q, qd, out_pos, out_vel):
     """Position and velocity residual of every row of every active constraint.
 

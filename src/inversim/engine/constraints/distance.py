@@ -19,7 +19,7 @@ NAME = "distance"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     sigma = cf[c, 5]

@@ -17,7 +17,7 @@ NAME = "driven_angle"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     angle, rate, accel = profile_eval(blob[ci[c, 2]:ci[c, 2] + ci[c, 3]], t)

@@ -20,7 +20,7 @@ NAME = "driven_point"
 ROWS = 2
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb = ci[c, 0]
     curve = blob[ci[c, 1]:ci[c, 1] + ci[c, 2]]

@@ -30,7 +30,7 @@ NAME = "ellipse_line_contact"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def half_extent(psi, a, b):
     """``h, dh/dpsi, d2h/dpsi2`` of an ellipse's support along a direction at angle ``psi``."""
     cp, sp = math.cos(psi), math.sin(psi)
@@ -40,7 +40,7 @@ def half_extent(psi, a, b):
     return h, d1, d2
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])

@@ -19,7 +19,7 @@ NAME = "line_coordinate"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body, jac, phi, gamma):
     """Shared by every kind that measures a point of B along a direction of A."""
     pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, ub, vb)
@@ -47,7 +47,7 @@ def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body,
     gamma[r] = -sigma * quad
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5], cf[c, 6], cf[c, 7],
              q, qd, r, rows_body, jac, phi, gamma)

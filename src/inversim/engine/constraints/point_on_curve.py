@@ -25,7 +25,7 @@ NAME = "point_on_curve"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     curve = blob[ci[c, 2]:ci[c, 2] + ci[c, 3]]

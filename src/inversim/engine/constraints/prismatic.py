@@ -19,7 +19,7 @@ NAME = "prismatic"
 ROWS = 2
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # normal of the axis in A's frame
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], -cf[c, 5], cf[c, 4], 0.0, 1.0,

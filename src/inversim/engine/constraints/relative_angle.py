@@ -18,7 +18,7 @@ NAME = "relative_angle"
 ROWS = 1
 
 
-@njit
+@njit(cache=True, inline="always")
 def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
     ta = q[3 * ba + 2] if ba >= 0 else 0.0
@@ -28,7 +28,7 @@ def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
     gamma[r] = 0.0
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     angle_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], q, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

@@ -17,7 +17,7 @@ NAME = "revolute"
 ROWS = 2
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])

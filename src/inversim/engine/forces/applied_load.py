@@ -18,7 +18,7 @@ from ..profiles import profile_eval
 NAME = "applied_load"
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     b = fi[f, 0]
     if b < 0:

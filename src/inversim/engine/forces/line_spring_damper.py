@@ -18,7 +18,7 @@ from ..kinematics import point, rotate
 NAME = "line_spring_damper"
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 6], ff[f, 7], ff[f, 8]

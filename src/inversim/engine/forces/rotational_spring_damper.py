@@ -14,7 +14,7 @@ from numba import njit
 NAME = "rotational_spring_damper"
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, neutral = ff[f, 0], ff[f, 1], ff[f, 2]

@@ -18,7 +18,7 @@ from ..kinematics import point
 NAME = "spring_damper"
 
 
-@njit
+@njit(cache=True, inline="always")
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 4], ff[f, 5], ff[f, 6]

@@ -1,0 +1,67 @@
+"""Benchmark: throughput of a design sweep of the default inversion.
+
+    python benchmarks/sweep.py [--json] [--runs 2000] [--workers 1,2]
+
+A grid over the chain speed (0.40-0.52 m/s, ``--runs`` values) of the paper's default design,
+run through ``inversim.analysis.sweep.run_sweep`` with 1 and 2 local worker processes.
+Reports inversions per second for each worker count, and the overhead of the sweep machinery
+against the bare simulation time measured in the same run:
+``overhead = workers * wall / (runs * median single-run time) - 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import _common
+
+_common.single_threaded()
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--runs", type=int, default=2000)
+    ap.add_argument("--workers", default="1,2")
+    ap.add_argument("--bare-repeats", type=int, default=21)
+    args = ap.parse_args()
+
+    import numpy as np
+
+    from inversim.analysis.metrics import InversionEvaluator
+    from inversim.analysis.sweep import Grid, run_sweep
+
+    evaluator = InversionEvaluator()
+    speeds = np.linspace(0.40, 0.52, args.runs)
+    bare = _common.repeat(lambda: evaluator({"chain_speed": 0.457}), args.bare_repeats)
+    rows = []
+    for w in (int(x) for x in args.workers.split(",")):
+        t0 = time.perf_counter()
+        result = run_sweep(evaluator, Grid({"chain_speed": speeds}), workers=w, progress=False)
+        wall = time.perf_counter() - t0
+        ok = int(result.table["ok"].sum())
+        rows.append({
+            "workers": w, "runs": args.runs, "ok": ok, "wall_s": wall,
+            "inversions_per_s": args.runs / wall,
+            "overhead": w * wall / (args.runs * bare["median_s"]) - 1.0,
+        })
+    report = {
+        "benchmark": "sweep", "machine": _common.machine(), "load_average": _common.load_average(),
+        "bare_inversion_s": bare, "sweeps": rows,
+        "targets": {"inversions_per_s_2_workers": 300, "overhead": 0.15},
+    }
+    if args.json:
+        _common.print_json(report)
+    else:
+        print(f"bare inversion (median of {args.bare_repeats}): "
+              f"{_common.fmt_seconds(bare["median_s"])}")
+        print(_common.table([[r["workers"], r["runs"], f"{r['inversions_per_s']:.1f}",
+                              f"{100 * r['overhead']:.1f} %"] for r in rows],
+                            ["workers", "runs", "inversions/s", "overhead"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
