@@ -56,7 +56,7 @@ def main() -> int:
         _common.print_json(report)
     else:
         print(f"bare inversion (median of {args.bare_repeats}): "
-              f"{_common.fmt_seconds(bare["median_s"])}")
+              f"{_common.fmt_seconds(bare['median_s'])}")
         print(_common.table([[r["workers"], r["runs"], f"{r['inversions_per_s']:.1f}",
                               f"{100 * r['overhead']:.1f} %"] for r in rows],
                             ["workers", "runs", "inversions/s", "overhead"]))

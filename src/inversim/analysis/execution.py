@@ -65,13 +65,15 @@ ChunkRows = list[dict[str, Any]]
 #: Start method of the local worker pool.
 DEFAULT_START_METHOD = "spawn"
 
-# Chunk-size policy (see auto_chunk_size).  Measured on this code (2 cores, toy evaluators,
-# medians of time.perf_counter): the in-worker wrapper costs ~3 us per run; each chunk costs
-# ~0.1 ms of pool round trip plus ~0.6-0.7 ms in the parent (building the chunk table and
-# writing its parquet file atomically), so chunks of >= 16 runs keep the total overhead near
-# 0.05 ms per run (1 % of a 5 ms run), and chunks of <= 256 runs keep the progress bar alive
-# and lose little work on Ctrl-C.  5 ms busy-loop runs on 2 workers: ~340 runs/s end to end
-# (1200 runs, including ~0.4 s of pool start-up).
+# Chunk-size policy (see auto_chunk_size), from measurements on this code (2 cores, toy
+# busy-loop evaluators, medians of time.perf_counter, out_dir set): the in-worker wrapper
+# costs ~3 us per run; each chunk costs ~0.1-0.4 ms of pool round trip plus ~0.6-0.9 ms in the
+# parent (building the chunk table, writing its parquet file atomically).  Idle time of the
+# workers between 5 ms runs: 0.81 ms/run with chunks of 1, 0.23 with 4, 0.10 with 16, 0.05
+# with 32-64 (steady state 333 / 374 / 385 / 389 runs/s against an ideal 400).  Chunks of
+# >= 16 runs therefore keep the overhead near or below 0.1 ms per run; chunks of <= 256 runs
+# keep the progress bar alive and lose little work on Ctrl-C.  Pool start-up (2 spawn
+# workers) is ~0.4 s on an idle machine.
 _MIN_CHUNK = {"local": 16, "dask": 32}
 _MAX_CHUNK = 256
 _TASKS_PER_WORKER = 8

@@ -138,7 +138,14 @@ class InversionEvaluator:
         return self._params[name]
 
     def fingerprint(self) -> dict[str, Any]:
-        return {"model": "inverter", "design_file": self.design_file,
+        """Identity recorded in a sweep's manifest: the design file's *content*, so that a
+        resumed sweep cannot mix results from an edited file."""
+        import hashlib
+
+        digest = None
+        if self.design_file is not None:
+            digest = hashlib.sha256(Path(self.design_file).read_bytes()).hexdigest()
+        return {"model": "inverter", "design_file": self.design_file, "design_sha256": digest,
                 "base": {k: str(v) for k, v in self.base_overrides.items()},
                 "clean_tolerance_deg": self.clean_tolerance_deg}
 

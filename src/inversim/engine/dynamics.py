@@ -15,10 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .jit import entry
-
 from .constraints import dispatch as constraint_dispatch
 from .forces import dispatch as force_dispatch
+from .jit import entry
 
 RANK_TOLERANCE = 1e-10
 

@@ -16,9 +16,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .jit import entry
-
 from .dynamics import accelerations, evaluate_constraint
+from .jit import entry
 from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY
 
 EVENT_TIME_TOLERANCE = 1e-13

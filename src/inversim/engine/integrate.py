@@ -16,10 +16,9 @@ import math
 import numpy as np
 from numba import njit
 
-from .jit import entry
-
 from .dynamics import accelerations
 from .events import EVENT_TIME_TOLERANCE, crossed, guard_values
+from .jit import entry
 from .projection import project
 
 STATUS_DONE = 0

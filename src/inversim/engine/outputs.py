@@ -7,10 +7,6 @@ constraint force each constraint applies to each of its two bodies, residuals, a
 
 from __future__ import annotations
 
-from numba import njit
-
-from .jit import entry
-
 from .dynamics import (
     accelerations,
     add_jac_transpose,
@@ -19,6 +15,7 @@ from .dynamics import (
     jac_times,
     solve_schur,
 )
+from .jit import entry
 from .projection import project, residuals
 
 

@@ -11,9 +11,8 @@ from __future__ import annotations
 
 from numba import njit
 
-from .jit import entry
-
 from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
+from .jit import entry
 
 
 @njit(cache=True)
