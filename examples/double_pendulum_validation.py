@@ -73,6 +73,7 @@ from inversim.models.double_pendulum import (
     DoublePendulum,
     angles,
     build,
+    coefficients,
     energy,
     state,
 )
@@ -155,6 +156,9 @@ class Run:
         Savitzky-Golay smoothed angles (rad) and rates (rad/s): the measured states.
     sg : tuple
         ``(window, polyorder)`` of the Savitzky-Golay filter.
+    rotation : float
+        Rotation of the calibration (rad; :class:`~inversim.analysis.tracks.Calibration`),
+        which turns the image so gravity is -y.
     """
 
     name: str
@@ -404,10 +408,12 @@ class Fit:
 
     @property
     def names(self) -> list[str]:
+        """Parameter names of the fit."""
         return list(self.identification.names)
 
     @property
     def values(self) -> dict[str, float]:
+        """Fitted values by name."""
         return dict(zip(self.names, (float(v) for v in self.x), strict=True))
 
     @property
@@ -659,27 +665,62 @@ def _figure(w, h, nrows=1, ncols=1, **kw):
 
 
 def figure_quality(runs: dict[str, Run], path) -> Figure:
-    """Arm lengths in px over time, all runs (rigidity, camera groups)."""
-    fig, ax = _figure(7.5, 4.0)
-    ax = ax[0, 0]
+    """Arm lengths (px) against time and against arm 1's angle, all runs: rigid to about a
+    pixel, the two camera settings, and a small systematic dependence on the pose."""
+    fig, axes = _figure(8.0, 5.6, 2, 2)
     for k, (name, run) in enumerate(runs.items()):
         c = f"C{k}"
-        for a, b, ls in (("pivot", "elbow", "-"), ("elbow", "tip", "--")):
+        th1 = np.mod(run.theta[:, 0] + np.pi, 2 * np.pi) - np.pi
+        bins = np.linspace(-np.pi, np.pi, 37)
+        for j, (a, b) in enumerate((("pivot", "elbow"), ("elbow", "tip"))):
             d = np.hypot(*(run.clean[b] - run.clean[a]).T)
-            # 0.25-s medians: the trend, and the per-frame scatter as a band
-            n = 100
+            n = 400  # 1-s medians
             m = d[: d.size // n * n].reshape(-1, n)
             tt = run.t[: d.size // n * n].reshape(-1, n).mean(axis=1)
-            ax.plot(tt, np.nanmedian(m, axis=1), ls, color=c, lw=1.0,
-                    label=f"{name}" if a == "pivot" else None)
-            ax.fill_between(tt, np.nanpercentile(m, 5, axis=1), np.nanpercentile(m, 95, axis=1),
-                            color=c, alpha=0.12, lw=0)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("marker distance (px)")
-    ax.set_title("Arm lengths: pivot-elbow (solid) and elbow-tip (dashed), 0.25 s medians and "
-                 "5-95 % band", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, ncols=5, loc="center")
+            axes[0, j].plot(tt, np.nanmedian(m, axis=1), "-", color=c, lw=1.0, label=name)
+            which = np.digitize(th1, bins) - 1
+            med = [np.nanmedian(d[which == i]) if np.any(which == i) else np.nan
+                   for i in range(bins.size - 1)]
+            axes[1, j].plot(np.degrees(0.5 * (bins[1:] + bins[:-1])), np.array(med)
+                            - np.nanmedian(d), "-", color=c, lw=1.0, label=name)
+    for j, what in enumerate(("pivot-elbow", "elbow-tip")):
+        axes[0, j].set_title(f"{what}: 1-s medians", fontsize=9)
+        axes[0, j].set_xlabel("time (s)")
+        axes[0, j].set_ylabel("length (px)")
+        axes[1, j].set_title(f"{what}: median by arm-1 angle, minus the run's median",
+                             fontsize=9)
+        axes[1, j].set_xlabel("arm 1 angle (deg; -90 = hanging)")
+        axes[1, j].set_ylabel("length deviation (px)")
+        for a in axes[:, j]:
+            a.grid(True, alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncols=2)
+    save_figure(fig, path, dpi=90)
+    return fig
+
+
+def figure_error_growth(fit: Fit, run: Run, threshold: float, path) -> Figure:
+    """Angle error against time since the window start, every fit window (the chaos)."""
+    p = pendulum(fit.x, run)
+    compiled = compile_model(p)
+    n = int(round(fit.window * FRAME_RATE)) + 1
+    fig, ax = _figure(7.5, 4.0)
+    ax = ax[0, 0]
+    curves = []
+    for i0 in fit.starts:
+        err = np.max(np.abs(wrap_angle(predict(p, run, int(i0), n, compiled)
+                                       - run.theta[i0:i0 + n])), axis=1)
+        curves.append(err)
+        ax.semilogy(run.t[i0:i0 + n] - run.t[i0], err, color=_C["fitted"], lw=0.5, alpha=0.35)
+    ax.semilogy(run.t[:n], np.median(curves, axis=0), color="k", lw=1.6,
+                label="median over the windows")
+    ax.axhline(threshold, color="k", ls="--", lw=0.8, label=f"{threshold:g} rad")
+    ax.set_ylim(5e-4, 4)
+    ax.set_xlabel("time since the window's measured initial state (s)")
+    ax.set_ylabel("max |angle error| (rad)")
+    ax.set_title(f"{run.name}, fitted model: error growth in the {fit.starts.size} fit windows",
+                 fontsize=10)
+    ax.grid(True, alpha=0.3, which="both")
+    ax.legend(fontsize=8)
     save_figure(fig, path, dpi=100)
     return fig
 
@@ -914,30 +955,45 @@ def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
     pooled = {k: summarize(np.concatenate([raw[n][k] for n in held_out])) for k in models}
     wins = {k: int(sum(np.median(raw[n]["fitted"]) > np.median(raw[n][k]) for n in held_out))
             for k in ("default", "default_scaled")}
+    share = {k: {n: float(np.mean(raw[n]["fitted"] > raw[n][k])) for n in held_out}
+             for k in ("default", "default_scaled")}
+    log("share of starts where the fitted model's horizon is longer: " + ", ".join(
+        f"vs {k} " + " ".join(f"{n} {v:.0%}" for n, v in d.items()) for k, d in share.items()))
     sensitivity = {}
     for thr in (0.05, 0.2):
         sensitivity[f"{thr:g} rad"] = {
             k: float(np.median(np.concatenate([horizons(x, runs[n], horizon_starts(
                 runs[n], 2.0, duration), thr, duration) for n in held_out])))
             for k, x in models.items()}
+    # how much the horizon depends on which part of the fit run was used
+    coarse = {n: horizon_starts(runs[n], 2.0, duration) for n in held_out}
+    halves_horizon = {
+        label: float(np.median(np.concatenate([horizons(np.array([v[k] for k in NAMES]),
+                                                        runs[n], coarse[n], threshold,
+                                                        duration) for n in held_out])))
+        for label, v in {"full span": fit.values, **halves}.items()}
+    log("median held-out horizon (starts every 2 s) by fit span: " + ", ".join(
+        f"{k} {v:.3f} s" for k, v in halves_horizon.items()))
 
     # compare / align on one held-out prediction
+    # (from the first start, over the fitted model's horizon there)
     ex = runs[example_run]
-    comp = prediction_comparison(x_fit, ex, 0, max(0.6, 2 * table[example_run]["fitted"]
-                                                   ["first"]))
+    i_ex = int(horizon_starts(ex, start_spacing, duration)[0])
+    h_ex = float(np.clip(table[example_run]["fitted"]["first"], 0.15, 1.0))
+    comp = prediction_comparison(x_fit, ex, i_ex, h_ex)
     log(str(comp))
 
-    figs = {}
-    figs["quality"] = figure_quality(runs, figures / "quality_arm_lengths.png")
-    figs["calibration"] = figure_calibration(runs[fit_run], x_fit[0],
-                                             figures / "calibrated_configurations.png")
+    figure_quality(runs, figures / "quality_arm_lengths.png")
+    figure_calibration(runs[fit_run], x_fit[0], figures / "calibrated_configurations.png")
     res_fig = plot_identification(ident)
     res_fig.axes[0].set_title(
         f"Identification residuals ({fit.n_angle} angle + {fit.n_energy} energy, each "
         "divided by its block rms)", fontsize=9)
     save_figure(res_fig, figures / "identification_residuals.png", dpi=80)
     figure_energy(fit, runs[fit_run], figures / "energy_balance.png")
-    figure_prediction(models, ex, 0, 1.5, threshold, figures / f"prediction_{example_run}.png")
+    figure_prediction(models, ex, i_ex, 1.5, threshold,
+                      figures / f"prediction_{example_run}.png")
+    figure_error_growth(fit, runs[fit_run], threshold, figures / "error_growth.png")
     figure_horizons(raw, threshold, figures / "horizons.png")
     align_fig = plot_alignment(comp.alignment, unit="m")
     save_figure(align_fig, figures / "alignment.png", dpi=90)
@@ -970,6 +1026,8 @@ def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
                                "rms_rad": roll.residual_summary["rms"]},
                 "energy_only_friction": fit.energy_friction.table().to_dict("records"),
                 "halves": halves,
+                "halves_median_horizon_s": halves_horizon,
+                "coefficients_run0_per_kg": coefficients(pendulum(x_fit, runs[fit_run])),
                 "sigma_angle_rad": fit.sigma_angle, "sigma_energy": fit.sigma_energy,
                 "n_windows": int(fit.starts.size), "window_s": fit.window,
                 "stages": fit.stages, "seconds": round(fit.seconds, 1),
@@ -980,8 +1038,10 @@ def run_study(data=None, out="out/validation", figures=None, *, fit_run="run0",
         "held_out": table,
         "held_out_pooled": pooled,
         "fitted_beats_median": wins,
+        "share_of_starts_fitted_longer": share,
         "threshold_sensitivity_median_s": sensitivity,
-        "comparison_example": {"run": example_run, **comp.to_dict()},
+        "comparison_example": {"run": example_run, "start_s": float(ex.t[i_ex]),
+                               "duration_s": h_ex, **comp.to_dict()},
     }
     report = _clean(report)
     (out / "report.json").write_text(json.dumps(report, indent=2))
@@ -1015,7 +1075,8 @@ def markdown(rep: dict) -> str:
               "| parameter | meaning | value | 95 % interval | default |", "|---|---|---|---|---|"]
     for row in f["table"]:
         n = row["name"]
-        lines.append(f"| {n} | {f['meaning'][n]} | {row['value']:.4g} {f['units'][n]} | "
+        unit = "" if f["units"][n] == "1" else f" {f['units'][n]}"
+        lines.append(f"| {n} | {f['meaning'][n]} | {row['value']:.4g}{unit} | "
                      f"[{row['ci_low']:.4g}, {row['ci_high']:.4g}] | "
                      f"{s['default_x'][n]:.4g} |")
     lines += ["", f"Residuals: {f['residuals']['m']} (rms angle error "
@@ -1023,6 +1084,22 @@ def markdown(rep: dict) -> str:
               f"{f['residuals']['lag1_autocorrelation']:.2f}: the intervals assume independent "
               "residuals and are too narrow."]
     lines += [f"- note: {n}" for n in f["notes"]]
+    lines += ["", "The same joint fit on each half of the span (from the values above):", "",
+              "| span | " + " | ".join(NAMES) + " | held-out median horizon (s) |",
+              "|---|" + "---|" * (len(NAMES) + 1)]
+    hh = f["halves_median_horizon_s"]
+    lines.append("| full | " + " | ".join(f"{f['values'][n]:.4g}" for n in NAMES)
+                 + f" | {hh['full span']:.3f} |")
+    for label, v in f["halves"].items():
+        lines.append(f"| {label} | " + " | ".join(f"{v[n]:.4g}" for n in NAMES)
+                     + f" | {hh[label]:.3f} |")
+    ef = {r["name"]: r for r in f["energy_only_friction"]}
+    lines += ["", "Friction from the energy balance alone: " + ", ".join(
+        f"{n} {ef[n]['value']:.3g} [{ef[n]['ci_low']:.3g}, {ef[n]['ci_high']:.3g}]"
+        for n in ("c1", "c2")) + ".", "",
+        f"Gravity direction check: the windows ask for a further "
+        f"{f['roll_check']['deg']:+.3f} deg rotation ({f['roll_check']['ci_deg'][0]:+.3f} .. "
+        f"{f['roll_check']['ci_deg'][1]:+.3f}).", ""]
     lines += ["", f"## Prediction horizon (threshold {s['threshold_rad']:g} rad on either arm's "
               f"angle, starts every {s['start_spacing_s']:g} s, capped at "
               f"{s['prediction_cap_s']:g} s)", "",
@@ -1041,12 +1118,16 @@ def markdown(rep: dict) -> str:
     p = rep["held_out_pooled"]
     lines.append(f"| all held out | {p['fitted']['n']} | {cell(p['fitted'])} | "
                  f"{cell(p['default'])} | {cell(p['default_scaled'])} |")
+    lines += ["", "Share of starts where the fitted model's horizon is longer: " + "; ".join(
+        f"than {k}: " + ", ".join(f"{n} {v:.0%}" for n, v in d.items())
+        for k, d in rep["share_of_starts_fitted_longer"].items()) + ".", ""]
     lines += ["", "Median horizon over the held-out runs at other thresholds (starts every 2 s):",
               ""]
     for thr, d in rep["threshold_sensitivity_median_s"].items():
         lines.append(f"- {thr}: " + ", ".join(f"{k} {v:.3f} s" for k, v in d.items()))
     c = rep["comparison_example"]
-    lines += ["", f"## Comparison example ({c['run']}, from t = 0)", "",
+    lines += ["", f"## Comparison example ({c['run']}, from t = {c['start_s']:.3g} s over "
+              f"{c['duration_s']:.3g} s)", "",
               f"Searched time offset {c['offset_s'] * 1e3:+.2f} ms (0 expected)."]
     for q in c["quantities"]:
         unit, k = ("mm", 1e3) if q["kind"] == "position" else ("deg", 180 / math.pi)
