@@ -137,3 +137,21 @@ def test_cli_bad_input_exit_code(capsys):
     assert "track_semi_axis_x" in capsys.readouterr().err
     assert main(["params", "--group", "bird"]) == 0
     assert "foot_length" in capsys.readouterr().out
+
+
+def test_coulomb_contact_option():
+    low = run_inversion({"contact_model": "coulomb", "mu": 0.3, "duration": "0.6 s"})
+    high = run_inversion({"contact_model": "coulomb", "mu": 0.8, "duration": "0.6 s"})
+    for run in (low, high):
+        first = []
+        for r in run.summary["regions"]:
+            if r not in first:
+                first.append(r)
+        assert first[:2] == [1, 2] and run.summary["slide_time"] is not None
+        eb = run.result.energy_balance()
+        assert eb["dissipated"].iloc[-1] > 0
+        assert np.abs(eb["error"]).max() < 1e-6 * np.abs(eb["work_drive"]).max()
+    # more friction holds the body longer before it slides
+    assert high.summary["slide_time"] > low.summary["slide_time"]
+    with pytest.raises(ParameterError, match=r"contact_model = 'glue'; valid: 'paper', 'coulomb'"):
+        run_inversion({"contact_model": "glue"})

@@ -204,6 +204,73 @@ def solve_schur(work, m, b, x):
 
 
 @njit(cache=True)
+def friction_directions(model, data, work, t, q, qd, m):
+    """Force directions ``fjac``: the Jacobian, except on the rows of normal contacts whose
+    Coulomb lock slips, where the friction force ``s mu f_n`` along the lock's direction is
+    added (``J_n + s mu J_t``, ``s`` the slip sign kept in ``data.slip_sign``).  Returns the
+    number of such rows (0: the system stays symmetric)."""
+    n_fric = 0
+    scratch = work.phi.shape[0] - 1
+    for i in range(m):
+        for k in range(6):
+            work.fjac[i, k] = work.jac[i, k]
+    for i in range(m):
+        c = work.row_con[i]
+        p = model.con_friction_partner[c]
+        if p < 0 or data.active[p] == 1 or model.con_friction[c] == 0.0:
+            continue
+        evaluate_constraint(model, data, work, p, t, q, qd, scratch)
+        smu = data.slip_sign[c] * model.con_friction[c]
+        for slot in range(2):
+            # the lock acts on the same two bodies; match the slots by body
+            b = work.rows_body[scratch, slot]
+            for ts in range(2):
+                if work.rows_body[i, ts] == b and b >= 0:
+                    for k in range(3):
+                        work.fjac[i, 3 * ts + k] += smu * work.jac[scratch, 3 * slot + k]
+        n_fric += 1
+    return n_fric
+
+
+@njit(cache=True)
+def build_general(model, work, m):
+    """``S = Phi_q M^-1 F^T`` (``F`` the force directions), not symmetric."""
+    S = work.S
+    inv = model.inv_mass
+    for i in range(m):
+        for j in range(m):
+            s = 0.0
+            for si in range(2):
+                b = work.rows_body[i, si]
+                if b < 0:
+                    continue
+                for sj in range(2):
+                    if work.rows_body[j, sj] == b:
+                        oi = 3 * si
+                        oj = 3 * sj
+                        s += (work.jac[i, oi] * inv[3 * b] * work.fjac[j, oj]
+                              + work.jac[i, oi + 1] * inv[3 * b + 1] * work.fjac[j, oj + 1]
+                              + work.jac[i, oi + 2] * inv[3 * b + 2] * work.fjac[j, oj + 2])
+            S[i, j] = s
+
+
+@njit(cache=True)
+def add_force_transpose(work, m, lam, scale, out):
+    """``out += scale * F^T lam`` with the force directions ``fjac``."""
+    for i in range(m):
+        li = lam[i]
+        if li == 0.0:
+            continue
+        for slot in range(2):
+            b = work.rows_body[i, slot]
+            if b >= 0:
+                o = 3 * slot
+                out[3 * b] += scale[3 * b] * work.fjac[i, o] * li
+                out[3 * b + 1] += scale[3 * b + 1] * work.fjac[i, o + 1] * li
+                out[3 * b + 2] += scale[3 * b + 2] * work.fjac[i, o + 2] * li
+
+
+@njit(cache=True)
 def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m."""
     nq = q.shape[0]
@@ -213,18 +280,46 @@ def accelerations(model, data, work, t, q, qd, qdd):
     inv = model.inv_mass
     for k in range(nq):
         work.tmp_q[k] = inv[k] * Q[k]
+    n_fric = 0
     if m > 0:
-        build_schur(model, work, m)
+        n_fric = friction_directions(model, data, work, t, q, qd, m)
         jac_times(work, m, work.tmp_q, work.rhs)
         for i in range(m):
             work.rhs[i] = work.gamma[i] - work.rhs[i]
-        work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
+        if n_fric == 0:
+            build_schur(model, work, m)
+            work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
+        else:
+            build_general(model, work, m)
+            sol = np.linalg.lstsq(np.ascontiguousarray(work.S[:m, :m]),
+                                  np.ascontiguousarray(work.rhs[:m]), 1e-12)
+            for i in range(m):
+                work.lam[i] = sol[0][i]
+            work.rank[1] = m - sol[2]
     else:
         work.rank[1] = 0
     work.rank[0] = m
     for k in range(nq):
         qdd[k] = work.tmp_q[k]
-    add_jac_transpose(work, m, work.lam, inv, qdd)
+    if n_fric == 0:
+        add_jac_transpose(work, m, work.lam, inv, qdd)
+    else:
+        add_force_transpose(work, m, work.lam, inv, qdd)
+        # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
+        scratch = work.phi.shape[0] - 1
+        for i in range(m):
+            c = work.row_con[i]
+            p = model.con_friction_partner[c]
+            if p < 0 or data.active[p] == 1 or model.con_friction[c] == 0.0:
+                continue
+            evaluate_constraint(model, data, work, p, t, q, qd, scratch)
+            v = 0.0
+            for slot in range(2):
+                b = work.rows_body[scratch, slot]
+                if b >= 0:
+                    for k in range(3):
+                        v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
+            work.energy[1] -= data.slip_sign[c] * model.con_friction[c] * work.lam[i] * v
     return m
 
 

@@ -9,7 +9,10 @@ a crossing is located by the Illinois method on the step's continuous extension,
   ``Phi`` while inactive (falling through 0: contact, impact);
 * curve join: the nearest-point arc length of a point-on-curve constraint minus a join's arc
   length (the curvature jumps there, so the step must stop on it);
-* coordinate / velocity: ``q[i] - value`` or ``qd[i] - value`` (user events, terminal or not).
+* coordinate / velocity: ``q[i] - value`` or ``qd[i] - value`` (user events, terminal or not);
+* Coulomb friction at a normal contact: ``mu f_n - |f_t|`` while its tangential lock sticks
+  (falling: it starts to slip), ``-s v_t`` while it slips with friction sign ``s`` (falling:
+  the slip stops and the lock sticks again).
 """
 
 from __future__ import annotations
@@ -18,7 +21,13 @@ from numba import njit
 
 from .dynamics import accelerations, evaluate_constraint
 from .jit import entry
-from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY
+from .types import (
+    GUARD_COORDINATE,
+    GUARD_CURVE_JOIN,
+    GUARD_FRICTION,
+    GUARD_UNILATERAL,
+    GUARD_VELOCITY,
+)
 
 EVENT_TIME_TOLERANCE = 1e-13
 
@@ -35,7 +44,10 @@ def guard_values(model, data, work, t, y, out):
     qdd = work.tmp_q  # accelerations are not needed, only the multipliers
     need_lam = False
     for g in range(ng):
-        if model.guard_kind[g] == GUARD_UNILATERAL and data.active[model.guard_index[g]] == 1:
+        kind = model.guard_kind[g]
+        if kind == GUARD_UNILATERAL and data.active[model.guard_index[g]] == 1:
+            need_lam = True
+        if kind == GUARD_FRICTION and data.active[model.guard_index[g]] == 1:
             need_lam = True
     m = 0
     if need_lam:
@@ -50,6 +62,18 @@ def guard_values(model, data, work, t, y, out):
                             value = work.lam[i]
                             break
                     out[g] = value
+            elif model.guard_kind[g] == GUARD_FRICTION:
+                c = model.guard_index[g]
+                p = model.con_friction_partner[c]
+                if data.active[c] == 1 and data.active[p] == 1:
+                    ln = 0.0
+                    lt = 0.0
+                    for i in range(m):
+                        if work.row_con[i] == c:
+                            ln = work.lam[i]
+                        elif work.row_con[i] == p:
+                            lt = work.lam[i]
+                    out[g] = model.con_friction[c] * ln - abs(lt)  # stick holds while > 0
     scratch = work.phi.shape[0] - 1
     for g in range(ng):
         kind = model.guard_kind[g]
@@ -65,6 +89,20 @@ def guard_values(model, data, work, t, y, out):
         elif kind == GUARD_CURVE_JOIN:
             evaluate_constraint(model, data, work, idx, t, q, qd, scratch)
             out[g] = data.con_state[idx] - model.guard_value[g]
+        elif kind == GUARD_FRICTION:
+            p = model.con_friction_partner[idx]
+            if data.active[idx] == 0:
+                out[g] = 1.0  # no contact, no friction event
+            elif data.active[p] == 0:
+                # slipping: -s v_t > 0 while the slip goes on; it falls to 0 when it stops
+                evaluate_constraint(model, data, work, p, t, q, qd, scratch)
+                v = 0.0
+                for slot in range(2):
+                    b = work.rows_body[scratch, slot]
+                    if b >= 0:
+                        for k in range(3):
+                            v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
+                out[g] = -data.slip_sign[idx] * v
         elif kind == GUARD_COORDINATE:
             out[g] = q[idx] - model.guard_value[g]
         elif kind == GUARD_VELOCITY:

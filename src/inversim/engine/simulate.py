@@ -32,7 +32,14 @@ from .outputs import evaluate_outputs, impact
 from .projection import project_entry as project
 from .result import Event, Result
 from .system import CompiledSystem, System
-from .types import GUARD_COORDINATE, GUARD_CURVE_JOIN, GUARD_UNILATERAL, GUARD_VELOCITY, make_work
+from .types import (
+    GUARD_COORDINATE,
+    GUARD_CURVE_JOIN,
+    GUARD_FRICTION,
+    GUARD_UNILATERAL,
+    GUARD_VELOCITY,
+    make_work,
+)
 
 __all__ = ["simulate", "SimulationError"]
 
@@ -170,7 +177,7 @@ def simulate(
         rec_y[0] = y
     rec_pos = 1 if record_steps else 0
     eval_pos = 0
-    segments = [(0, data.active.copy(), data.con_state.copy())]  # (first output, mode, warm starts)
+    segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy())]
     guard_values(model, data, work, t, y, g_prev)
     accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
     counters[4] = work.rank[1]
@@ -220,7 +227,8 @@ def simulate(
                 rec_y[rec_pos] = y
                 rec_pos += 1
                 out_index = rec_pos - 1
-            segments.append((out_index, data.active.copy(), data.con_state.copy()))
+            segments.append((out_index, data.active.copy(), data.con_state.copy(),
+                             data.slip_sign.copy()))
             for entry in impact_losses:
                 if entry[2] is None:
                     entry[2] = out_index
@@ -310,6 +318,39 @@ class _Driver:
             d.active[c] = 0  # it bounces: the gap opens again at once
             self.events.append(Event(t, name, "bounced", {}))
 
+    def slip_velocity(self, p: int, t: float, y) -> float:
+        """Velocity along the tangential lock ``p`` (its row times qd)."""
+        nq = self.nq
+        scratch = self.work.phi.shape[0] - 1
+        evaluate_constraint(self.model, self.data, self.work, p, t, y[:nq], y[nq:2 * nq],
+                            scratch)
+        w = self.work
+        v = 0.0
+        for slot in range(2):
+            b = int(w.rows_body[scratch, slot])
+            if b >= 0:
+                v += float(np.dot(w.jac[scratch, 3 * slot:3 * slot + 3],
+                                  y[nq + 3 * b:nq + 3 * b + 3]))
+        return v
+
+    def slip(self, c: int, t: float, y, lam_t: float) -> None:
+        """The lock of contact ``c`` lets go: friction keeps the direction of its force."""
+        p = int(self.model.con_friction_partner[c])
+        self.data.slip_sign[c] = 1.0 if lam_t > 0 else -1.0
+        self.data.active[p] = 0
+        self.events.append(Event(t, self.c.constraint_names[p], "slip",
+                                 {"tangential_force": lam_t}))
+
+    def stick(self, c: int, t: float, y) -> None:
+        """The slip stopped: the lock of contact ``c`` holds again where the body is."""
+        model, nq = self.model, self.nq
+        p = int(model.con_friction_partner[c])
+        scratch = self.work.phi.shape[0] - 1
+        evaluate_constraint(model, self.data, self.work, p, t, y[:nq], y[nq:2 * nq], scratch)
+        self.data.con_state[p] += float(model.con_float[p, 7]) * float(self.work.phi[scratch])
+        self.data.active[p] = 1
+        self.events.append(Event(t, self.c.constraint_names[p], "stick", {}))
+
     def multiplier_of(self, c: int, m: int) -> float:
         for i in range(m):
             if self.work.row_con[i] == c:
@@ -345,6 +386,32 @@ class _Driver:
                 self.release(worst_c, t, "multiplier negative at start" if first else
                              "multiplier negative after a mode change", worst)
                 changed = True
+            for c in np.nonzero(model.con_friction_partner >= 0)[0]:
+                c = int(c)
+                p = int(model.con_friction_partner[c])
+                if changed or not d.active[c]:
+                    continue
+                if d.active[p]:
+                    lam_n = self.multiplier_of(c, m)
+                    lam_t = self.multiplier_of(p, m)
+                    if model.con_friction[c] * lam_n - abs(lam_t) < -self.lam_tol:
+                        self.slip(c, t, y, lam_t)
+                        changed = True
+                else:
+                    v = self.slip_velocity(p, t, y)
+                    if abs(v) > 1e-12:
+                        d.slip_sign[c] = -1.0 if v > 0 else 1.0  # friction opposes the slip
+                        continue
+                    # at rest on the surface: stick if the cone can hold it, else slip on
+                    d.active[p] = 1
+                    m2 = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
+                    lam_n, lam_t = self.multiplier_of(c, m2), self.multiplier_of(p, m2)
+                    d.active[p] = 0
+                    if model.con_friction[c] * lam_n - abs(lam_t) >= -self.lam_tol:
+                        self.stick(c, t, y)
+                        changed = True
+                    else:
+                        d.slip_sign[c] = 1.0 if lam_t > 0 else -1.0
             if not changed:
                 return
 
@@ -362,6 +429,15 @@ class _Driver:
         elif kind == GUARD_CURVE_JOIN:
             self.events.append(Event(t, guard.element, "curve_join",
                                      {"arc_length": float(model.guard_value[g])}))
+        elif kind == GUARD_FRICTION:
+            p = int(model.con_friction_partner[idx])
+            if self.data.active[p]:
+                nq = self.nq
+                m = accelerations(model, self.data, self.work, t, y[:nq], y[nq:2 * nq],
+                                  np.empty(nq))
+                self.slip(idx, t, y, self.multiplier_of(p, m))
+            else:
+                self.stick(idx, t, y)
         elif kind in (GUARD_COORDINATE, GUARD_VELOCITY):
             self.events.append(Event(t, guard.name, "user", {"terminal": guard.terminal}))
         self.settle(t, y)
@@ -382,10 +458,14 @@ class _Driver:
 
 
 def _arm_open_gaps(model, data, g_prev) -> None:
-    """A gap that was just released or bounced sits at zero, on either side by round-off;
-    count it as open so that its next closing (possibly within the next step) is seen."""
+    """A gap that was just released or bounced, or a slip that just started, sits at zero, on
+    either side by round-off; count it as open so that its next closing (possibly within the
+    next step) is seen."""
     for g in range(model.guard_kind.shape[0]):
-        if model.guard_kind[g] == GUARD_UNILATERAL and not data.active[model.guard_index[g]]:
+        kind = model.guard_kind[g]
+        c = model.guard_index[g]
+        if kind == GUARD_UNILATERAL and not data.active[c] or kind == GUARD_FRICTION and \
+                data.active[c] and not data.active[model.con_friction_partner[c]]:
             if abs(g_prev[g]) < 1e-9:
                 g_prev[g] = 1e-300
 
@@ -415,12 +495,12 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
     bounds = [s[0] for s in segments[1:]] + [n]
     from .types import Data
 
-    for (start, mode, warm), end in zip(segments, bounds, strict=True):
+    for (start, mode, warm, slip), end in zip(segments, bounds, strict=True):
         start = min(start, n)
         end = min(max(end, start), n)
         if end <= start:
             continue
-        d = Data(active=mode.copy(), con_state=warm.copy())
+        d = Data(active=mode.copy(), con_state=warm.copy(), slip_sign=slip.copy())
         sl = slice(start, end)
         ys_seg = np.ascontiguousarray(ys[sl])
         evaluate_outputs(model, d, work, ts[sl], ys_seg, True, tol, qdd[sl], lam[sl], phit[sl],

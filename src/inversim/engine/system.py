@@ -43,6 +43,7 @@ from .types import (
     FLOAT_WIDTH,
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
+    GUARD_FRICTION,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
     INT_WIDTH,
@@ -431,6 +432,33 @@ class System:
             unilateral=True, initially_active=initially_active,
             restitution=_restitution(name, restitution), row_labels=("normal",)))
 
+    def add_coulomb_friction(self, normal: str, tangential: str, coefficient: float) -> None:
+        """Coulomb friction at a unilateral normal contact.
+
+        ``tangential`` is a bilateral ``line_coordinate`` on the same two bodies along the
+        surface: it holds (stick) while ``|f_t| <= coefficient * f_n``; beyond, it releases and
+        the friction force ``coefficient * f_n`` acts along it against the slip, until the slip
+        velocity returns to zero and it sticks again where it is.  Both transitions are located
+        as events.  Impacts at the normal contact are frictionless.
+        """
+        names = {e.name: e for e in self.constraints}
+        for what, nm in (("normal", normal), ("tangential", tangential)):
+            if nm not in names:
+                raise ModelError(f"friction: {what} constraint {nm!r} does not exist")
+        n, t = names[normal], names[tangential]
+        mu = _finite(f"friction at {normal!r}: coefficient", coefficient)
+        if mu < 0:
+            raise ModelError(f"friction at {normal!r}: coefficient = {mu!r}; it must be >= 0")
+        if not n.unilateral:
+            raise ModelError(f"friction: normal constraint {normal!r} must be unilateral")
+        if t.kind != "line_coordinate" or t.unilateral:
+            raise ModelError(f"friction: tangential constraint {tangential!r} must be a "
+                             "bilateral line_coordinate")
+        if set(n.bodies) != set(t.bodies):
+            raise ModelError(f"friction: {normal!r} and {tangential!r} must join the same bodies")
+        n.meta["friction"] = (tangential, mu)
+        t.follows = normal
+
     # ----------------------------------------------------------------- forces
     def add_spring_damper(self, name, body_a, point_a, body_b, point_b, stiffness: float,
                           damping: float = 0.0, free_length: float | None = None) -> Element:
@@ -596,6 +624,8 @@ class CompiledSystem:
         con_uni = np.zeros(nc, dtype=np.int64)
         con_rest = np.zeros(nc)
         con_follows = np.full(nc, -1, dtype=np.int64)
+        con_fpartner = np.full(nc, -1, dtype=np.int64)
+        con_mu = np.zeros(nc)
         active = np.zeros(nc, dtype=np.int64)
         state = np.zeros(nc)
         index = {e.name: k for k, e in enumerate(cons)}
@@ -623,9 +653,15 @@ class CompiledSystem:
             con_uni[k] = int(e.unilateral)
             con_rest[k] = e.restitution
             con_follows[k] = index[e.follows] if e.follows else -1
-            active[k] = 1 if (e.initially_active or not e.unilateral) else 0
+            # bilateral constraints start active, except a friction lock that starts slipping
+            active[k] = 1 if e.initially_active else 0
             if e.unilateral:
                 guards.append(Guard(e.name, GUARD_UNILATERAL, k, 0.0, -1, False, e.name))
+            if "friction" in e.meta:
+                con_fpartner[k] = index[e.meta["friction"][0]]
+                con_mu[k] = e.meta["friction"][1]
+                guards.append(Guard(f"{e.name}.friction", GUARD_FRICTION, k, 0.0, -1, False,
+                                    e.name))
             self.row_offset[e.name] = row
             self.row_labels += [f"{e.name}.{lab}" for lab in e.row_labels]
             row += con_rows[k]
@@ -652,6 +688,7 @@ class CompiledSystem:
             gravity=np.asarray(system.gravity, dtype=np.float64),
             con_kind=con_kind, con_rows=con_rows, con_int=con_int, con_float=con_float,
             con_unilateral=con_uni, con_restitution=con_rest, con_follows=con_follows,
+            con_friction_partner=con_fpartner, con_friction=con_mu,
             frc_kind=frc_kind, frc_int=frc_int, frc_float=frc_float,
             guard_kind=np.array([g.kind for g in guards], dtype=np.int64),
             guard_index=np.array([g.index for g in guards], dtype=np.int64),
@@ -683,7 +720,8 @@ class CompiledSystem:
 
     def new_data(self) -> Data:
         """Fresh mode flags and warm starts (the initial ones)."""
-        return Data(active=self.initial_active.copy(), con_state=self.initial_state.copy())
+        return Data(active=self.initial_active.copy(), con_state=self.initial_state.copy(),
+                    slip_sign=np.zeros_like(self.initial_state))
 
     def element(self, name: str) -> Element:
         try:

@@ -7,14 +7,18 @@ Following MuJoCo's split, everything the numba kernels need is in two namedtuple
     per constraint ``c``: ``con_kind``, ``con_rows`` (row count), ``con_int[c]``/``con_float[c]``
     (the kind's parameters), ``con_unilateral`` (1: admissible while ``Phi >= 0``, active while
     its multiplier ``>= 0``), ``con_restitution`` (impact law when it closes), ``con_follows``
+    (a constraint whose release also releases this one), ``con_friction_partner`` and
+    ``con_friction`` (for a normal contact with Coulomb friction: its tangential lock and the
+    coefficient; -1 and 0 without), and further ``con_follows``
     (index of a constraint whose release also releases this one, ``-1`` none);
     per force element: ``frc_kind``, ``frc_int``, ``frc_float``;
     per guard (event function) ``g``: ``guard_kind``, ``guard_index``, ``guard_value``,
     ``guard_direction`` (-1 falling, +1 rising, 0 both), ``guard_terminal``;
     ``blob`` -- curves and profiles, addressed by offsets in the integer parameters.
 
-``Data`` -- what changes: ``active`` (mode flag per constraint) and ``con_state`` (warm starts,
-e.g. the nearest curve point).  Time and state travel as arguments.
+``Data`` -- what changes: ``active`` (mode flag per constraint), ``con_state`` (warm starts,
+e.g. the nearest curve point, or a friction lock's moved anchor) and ``slip_sign`` (the
+direction of sliding friction at a normal contact, +-1).  Time and state travel as arguments.
 
 ``Work`` -- preallocated scratch arrays so that the right-hand side allocates nothing.
 
@@ -33,19 +37,19 @@ Model = namedtuple(
     [
         "n_bodies", "mass", "inv_mass", "gravity",
         "con_kind", "con_rows", "con_int", "con_float", "con_unilateral", "con_restitution",
-        "con_follows",
+        "con_follows", "con_friction_partner", "con_friction",
         "frc_kind", "frc_int", "frc_float",
         "guard_kind", "guard_index", "guard_value", "guard_direction", "guard_terminal",
         "blob", "max_rows",
     ],
 )
 
-Data = namedtuple("Data", ["active", "con_state"])
+Data = namedtuple("Data", ["active", "con_state", "slip_sign"])
 
 Work = namedtuple(
     "Work",
     [
-        "rows_body", "jac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
+        "rows_body", "jac", "fjac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
         "Q", "tmp_q", "energy", "rank", "scratch_q", "scratch_qd",
     ],
 )
@@ -55,6 +59,8 @@ GUARD_UNILATERAL = 0  # gap while inactive, multiplier while active
 GUARD_CURVE_JOIN = 1  # nearest-point arc length of a point-on-curve crossing a segment join
 GUARD_COORDINATE = 2  # q[index] - value
 GUARD_VELOCITY = 3  # qd[index] - value
+GUARD_FRICTION = 4  # at a normal contact with Coulomb friction: mu f_n - |f_t| while the
+#                     tangential lock holds (stick), -s v_t while it slips (falling: event)
 
 INT_WIDTH = 8
 FLOAT_WIDTH = 12
@@ -67,6 +73,7 @@ def make_work(model: Model) -> Work:
     return Work(
         rows_body=np.full((m, 2), -1, dtype=np.int64),
         jac=np.zeros((m, 6)),
+        fjac=np.zeros((m, 6)),  # force directions: jac, but J_n + s mu J_t on slipping rows
         phi=np.zeros(m),
         phit=np.zeros(m),
         gamma=np.zeros(m),

@@ -214,9 +214,12 @@ def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
                                restitution=p["contact_restitution"])
     # stop: the body may advance (towards -x of the pallet frame, the direction of travel at
     # the start) but not go back
+    coulomb = p["contact_model"] == "coulomb"
     s.add_line_coordinate("stop", pallet, "surface", (-1.0, 0.0), body, "centre",
-                          offset=float(np.dot(-u_w, jc - pallet_origin)), unilateral=True,
-                          follows="contact")
+                          offset=float(np.dot(-u_w, jc - pallet_origin)),
+                          unilateral=not coulomb, follows="contact")
+    if coulomb:  # the stop becomes a two-way friction lock: stick, slip, stick again
+        s.add_coulomb_friction("contact", "stop", p["friction_coefficient"])
     s.add_relative_angle("orientation", pallet, body, -math.pi, follows="contact")
     model = InverterModel(p, s, track, chain, {
         "pallet_stroke": h0, "theta_g": theta_g, "A1": a1, "P_g": pg, "J1": j1,

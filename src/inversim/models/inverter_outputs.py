@@ -138,10 +138,13 @@ def _summary(model, result, s) -> dict:
             regions.append(int(r))
     transitions = []
     for e in result.events:
-        if e.element in ("stop", "contact") and e.kind in ("released", "closed"):
+        if e.element in ("stop", "contact") and e.kind in ("released", "closed", "slip",
+                                                           "stick"):
             transitions.append({"time": e.time, "element": e.element, "event": e.kind})
     lift = _first_event(result, "contact", "released")
     slide = _first_event(result, "stop", "released")
+    if slide is None:  # Coulomb contact: the lock slips instead of being released
+        slide = _first_event(result, "stop", "slip")
     recontact = _first_event(result, "contact", "closed")
     theta_w = s["pallet_angle"].to_numpy()
     lift_angle = float(np.interp(lift, t, theta_w)) if lift is not None else None

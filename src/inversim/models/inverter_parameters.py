@@ -120,6 +120,13 @@ INVERTER_PARAMETERS: list[Parameter] = [
     _p("contact_restitution", "", 0.0, "1", "1",
        "restitution when the body comes back onto the pallet", "bird", "chosen", minimum=0.0,
        maximum=1.0),
+    _p("contact_model", "", "paper", "1", "1",
+       "tangential law at the body-pallet contact: 'paper' (a one-way stop, frictionless "
+       "sliding) or 'coulomb' (stick while |f_t| <= mu f_n, then sliding friction mu f_n)",
+       "bird", "chosen", choices=("paper", "coulomb")),
+    _p("friction_coefficient", "mu", 0.5, "1", "1",
+       "Coulomb friction coefficient between body and pallet (contact_model = 'coulomb')",
+       "bird", "chosen", minimum=0.0),
     _p("initial_stop_force", "f_t0", 1.0, "N", "N",
        "tangential force of the stop on the body at t = 0 (the legs' preload sets it)", "bird",
        "chosen", minimum=0.0),

@@ -49,6 +49,7 @@ def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body,
 
 @njit(cache=True, inline="always")
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5], cf[c, 6], cf[c, 7],
-             q, qd, r, rows_body, jac, phi, gamma)
+    # the offset moves (state[c]) when a friction lock sticks again at a new place
+    line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5],
+             cf[c, 6] + state[c], cf[c, 7], q, qd, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0
