@@ -272,54 +272,173 @@ def add_force_transpose(work, m, lam, scale, out):
 
 @njit(cache=True)
 def accelerations(model, data, work, t, q, qd, qdd):
-    """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m."""
+    """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
+
+    Written as one function on purpose: every call between separately cached numba kernels
+    costs a reference-count round trip per array argument (about a microsecond for the
+    ``Model``/``Data``/``Work`` tuples), so the force loop, the row assembly, the Schur
+    complement, its Cholesky factorization and the back-substitution are inline here (half
+    the time of the same steps as calls, measured on chain4).  The helpers above remain for
+    projection, events and outputs, and for the rank-deficient and friction cases.
+    """
     nq = q.shape[0]
     Q = work.Q
-    applied_forces(model, t, q, qd, Q, work.energy)
-    m = assemble_rows(model, data, work, t, q, qd)
     inv = model.inv_mass
+    mass = model.mass
+    grav = model.gravity
+    blob = model.blob
+    grav_pot = 0.0
+    for b in range(model.n_bodies):
+        mb = mass[3 * b]
+        Q[3 * b] = mb * grav[0]
+        Q[3 * b + 1] = mb * grav[1]
+        Q[3 * b + 2] = 0.0
+        grav_pot -= mb * (grav[0] * q[3 * b] + grav[1] * q[3 * b + 1])
+    pot = 0.0
+    diss = 0.0
+    inp = 0.0
+    fk = model.frc_kind
+    for f in range(fk.shape[0]):
+        p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, blob, q, qd, t, Q)
+        pot += p_
+        diss += d_
+        inp += i_
+    work.energy[0] = pot
+    work.energy[1] = diss
+    work.energy[2] = inp
+    work.energy[3] = grav_pot
+    # active rows
+    ck = model.con_kind
+    cr = model.con_rows
+    act = data.active
+    rb = work.rows_body
+    jac = work.jac
+    gam = work.gamma
+    rc = work.row_con
+    r = 0
+    has_friction = False
+    for c in range(ck.shape[0]):
+        if act[c] == 0:
+            continue
+        constraint_dispatch(ck[c], model.con_int, model.con_float, blob, q, qd, t,
+                            data.con_state, c, r, rb, jac, work.phi, work.phit, gam)
+        for k in range(cr[c]):
+            rc[r + k] = c
+        r += cr[c]
+        p = model.con_friction_partner[c]
+        if p >= 0 and act[p] == 0 and model.con_friction[c] != 0.0:
+            has_friction = True
+    m = r
+    tmp = work.tmp_q
     for k in range(nq):
-        work.tmp_q[k] = inv[k] * Q[k]
-    n_fric = 0
-    if m > 0:
-        n_fric = friction_directions(model, data, work, t, q, qd, m)
-        jac_times(work, m, work.tmp_q, work.rhs)
-        for i in range(m):
-            work.rhs[i] = work.gamma[i] - work.rhs[i]
-        if n_fric == 0:
-            build_schur(model, work, m)
-            work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
-        else:
-            build_general(model, work, m)
-            sol = np.linalg.lstsq(np.ascontiguousarray(work.S[:m, :m]),
-                                  np.ascontiguousarray(work.rhs[:m]), 1e-12)
-            for i in range(m):
-                work.lam[i] = sol[0][i]
-            work.rank[1] = m - sol[2]
-    else:
-        work.rank[1] = 0
+        tmp[k] = inv[k] * Q[k]
+    for k in range(nq):
+        qdd[k] = tmp[k]
     work.rank[0] = m
-    for k in range(nq):
-        qdd[k] = work.tmp_q[k]
-    if n_fric == 0:
-        add_jac_transpose(work, m, work.lam, inv, qdd)
-    else:
-        add_force_transpose(work, m, work.lam, inv, qdd)
-        # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
-        scratch = work.phi.shape[0] - 1
+    work.rank[1] = 0
+    if m == 0:
+        return 0
+    if has_friction:
+        return _accelerations_with_friction(model, data, work, t, q, qd, qdd, m)
+    S = work.S
+    L = work.L
+    rhs = work.rhs
+    lam = work.lam
+    for i in range(m):
+        s = 0.0
+        for slot in range(2):
+            b = rb[i, slot]
+            if b >= 0:
+                o = 3 * slot
+                s += jac[i, o] * tmp[3 * b] + jac[i, o + 1] * tmp[3 * b + 1] \
+                    + jac[i, o + 2] * tmp[3 * b + 2]
+        rhs[i] = gam[i] - s
+        for j in range(i, m):
+            s = 0.0
+            for si in range(2):
+                b = rb[i, si]
+                if b < 0:
+                    continue
+                for sj in range(2):
+                    if rb[j, sj] == b:
+                        oi = 3 * si
+                        oj = 3 * sj
+                        s += (jac[i, oi] * inv[3 * b] * jac[j, oj]
+                              + jac[i, oi + 1] * inv[3 * b + 1] * jac[j, oj + 1]
+                              + jac[i, oi + 2] * inv[3 * b + 2] * jac[j, oj + 2])
+            S[i, j] = s
+            S[j, i] = s
+    deficient = 0
+    for j in range(m):
+        dd = S[j, j]
+        for k in range(j):
+            dd -= L[j, k] * L[j, k]
+        if dd <= RANK_TOLERANCE * max(S[j, j], 1e-300):
+            deficient += 1
+            break
+        dd = np.sqrt(dd)
+        L[j, j] = dd
+        for i in range(j + 1, m):
+            s = S[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / dd
+    if deficient == 0:
         for i in range(m):
-            c = work.row_con[i]
-            p = model.con_friction_partner[c]
-            if p < 0 or data.active[p] == 1 or model.con_friction[c] == 0.0:
-                continue
-            evaluate_constraint(model, data, work, p, t, q, qd, scratch)
-            v = 0.0
-            for slot in range(2):
-                b = work.rows_body[scratch, slot]
-                if b >= 0:
-                    for k in range(3):
-                        v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
-            work.energy[1] -= data.slip_sign[c] * model.con_friction[c] * work.lam[i] * v
+            s = rhs[i]
+            for k in range(i):
+                s -= L[i, k] * lam[k]
+            lam[i] = s / L[i, i]
+        for i in range(m - 1, -1, -1):
+            s = lam[i]
+            for k in range(i + 1, m):
+                s -= L[k, i] * lam[k]
+            lam[i] = s / L[i, i]
+    else:
+        work.rank[1] = solve_schur(work, m, rhs, lam)
+    for i in range(m):
+        li = lam[i]
+        if li == 0.0:
+            continue
+        for slot in range(2):
+            b = rb[i, slot]
+            if b >= 0:
+                o = 3 * slot
+                qdd[3 * b] += inv[3 * b] * jac[i, o] * li
+                qdd[3 * b + 1] += inv[3 * b + 1] * jac[i, o + 1] * li
+                qdd[3 * b + 2] += inv[3 * b + 2] * jac[i, o + 2] * li
+    return m
+
+
+@njit(cache=True)
+def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
+    """The sliding-friction case: non-symmetric ``Phi_q M^-1 F^T``; ``qdd`` holds ``M^-1 Q``."""
+    friction_directions(model, data, work, t, q, qd, m)
+    jac_times(work, m, work.tmp_q, work.rhs)
+    for i in range(m):
+        work.rhs[i] = work.gamma[i] - work.rhs[i]
+    build_general(model, work, m)
+    sol = np.linalg.lstsq(np.ascontiguousarray(work.S[:m, :m]),
+                          np.ascontiguousarray(work.rhs[:m]), 1e-12)
+    for i in range(m):
+        work.lam[i] = sol[0][i]
+    work.rank[1] = m - sol[2]
+    add_force_transpose(work, m, work.lam, model.inv_mass, qdd)
+    # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
+    scratch = work.phi.shape[0] - 1
+    for i in range(m):
+        c = work.row_con[i]
+        p = model.con_friction_partner[c]
+        if p < 0 or data.active[p] == 1 or model.con_friction[c] == 0.0:
+            continue
+        evaluate_constraint(model, data, work, p, t, q, qd, scratch)
+        v = 0.0
+        for slot in range(2):
+            b = work.rows_body[scratch, slot]
+            if b >= 0:
+                for k in range(3):
+                    v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
+        work.energy[1] -= data.slip_sign[c] * model.con_friction[c] * work.lam[i] * v
     return m
 
 

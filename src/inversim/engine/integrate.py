@@ -33,7 +33,7 @@ STATUS_PROJECTION_FAILED = -4
 N_EXTRA = 3  # work integrals appended to the state
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # one call level less per stage
 def rhs(model, data, work, t, y, ydot):
     """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
     nq = model.mass.shape[0]
