@@ -614,7 +614,8 @@ def plot_flock_histograms(
         ax.set_ylabel("birds")
         ax.set_title(m)
         _style(ax)
-        ax.legend(fontsize="x-small", frameon=False)
+        if ax.get_legend_handles_labels()[0]:  # no lines drawn: no legend
+            ax.legend(fontsize="x-small", frameon=False)
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
     n_failed = int((~ok).sum())
@@ -689,7 +690,8 @@ def plot_flock_percentiles(
         ax.set_ylabel(_label(m, u))
         ax.set_title(m)
         _style(ax)
-        ax.legend(fontsize="x-small", frameon=False, loc="upper left")
+        if ax.get_legend_handles_labels()[0]:  # no lines drawn: no legend
+            ax.legend(fontsize="x-small", frameon=False, loc="upper left")
     for ax in axes[len(metrics) :]:
         ax.set_visible(False)
     n_failed = int((~ok).sum())
