@@ -86,7 +86,6 @@ from functools import cached_property
 
 import numba
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 __all__ = [
     "Curve",
@@ -1012,6 +1011,8 @@ class Spline(_Segment):
         loop = np.vstack([array, array[:1]]) if self.closed else array
         chords = np.hypot(*np.diff(loop, axis=0).T)
         tau = np.concatenate([[0.0], np.cumsum(chords)])
+        from scipy.interpolate import CubicSpline  # only splines need it: keep import fast
+
         fit = CubicSpline(tau, loop, axis=0, bc_type="periodic" if self.closed else "not-a-knot")
         c = fit.c  # (4, n_pieces, 2), highest power first
         pieces = np.column_stack(

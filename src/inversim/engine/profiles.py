@@ -37,7 +37,6 @@ from functools import cached_property
 
 import numba
 import numpy as np
-from scipy.linalg import solve_banded
 
 __all__ = [
     "Profile",
@@ -271,6 +270,8 @@ def _not_a_knot_slopes(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     put(n - 1, n - 2, b**2 - a**2)
     put(n - 1, n - 1, -(a**2))
     rhs[n - 1] = 2.0 * (b**2 * delta[-2] - a**2 * delta[-1])
+    from scipy.linalg import solve_banded  # only cubic tables need it: keep import fast
+
     return solve_banded((lower, upper), banded, rhs)
 
 
