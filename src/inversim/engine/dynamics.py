@@ -50,30 +50,18 @@ def evaluate_constraint(model, data, work, c, t, q, qd, r):
 
 
 @njit(cache=True)
-def applied_forces(model, t, q, qd, Q, energy):
-    """Gravity plus every force element into ``Q``; energies into ``energy``."""
-    nb = model.n_bodies
-    pot = 0.0
-    grav = 0.0
-    diss = 0.0
-    inp = 0.0
-    for b in range(nb):
-        m = model.mass[3 * b]
-        Q[3 * b] = m * model.gravity[0]
-        Q[3 * b + 1] = m * model.gravity[1]
-        Q[3 * b + 2] = 0.0
-        grav -= m * (model.gravity[0] * q[3 * b] + model.gravity[1] * q[3 * b + 1])
-    for f in range(model.frc_kind.shape[0]):
-        p, d, i = force_dispatch(
-            model.frc_kind[f], f, model.frc_int, model.frc_float, model.blob, q, qd, t, Q
-        )
-        pot += p
-        diss += d
-        inp += i
-    energy[0] = pot
-    energy[1] = diss
-    energy[2] = inp
-    energy[3] = grav
+def row_velocity(model, data, work, c, t, q, qd):
+    """``Phi_q qd + Phi_t`` of constraint ``c`` (one row, active or not), via the scratch row;
+    e.g. the slip velocity along a friction lock."""
+    scratch = work.phi.shape[0] - 1
+    evaluate_constraint(model, data, work, c, t, q, qd, scratch)
+    v = work.phit[scratch]
+    for slot in range(2):
+        b = work.rows_body[scratch, slot]
+        if b >= 0:
+            for k in range(3):
+                v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
+    return v
 
 
 @njit(cache=True)
@@ -278,8 +266,8 @@ def accelerations(model, data, work, t, q, qd, qdd):
     costs a reference-count round trip per array argument (about a microsecond for the
     ``Model``/``Data``/``Work`` tuples), so the force loop, the row assembly, the Schur
     complement, its Cholesky factorization and the back-substitution are inline here (half
-    the time of the same steps as calls, measured on chain4).  The helpers above remain for
-    projection, events and outputs, and for the rank-deficient and friction cases.
+    the time of the same steps as calls, measured on chain4).  The helpers above serve projection,
+    events and outputs, and the rank-deficient and friction cases.
     """
     nq = q.shape[0]
     Q = work.Q
@@ -425,19 +413,12 @@ def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
     work.rank[1] = m - sol[2]
     add_force_transpose(work, m, work.lam, model.inv_mass, qdd)
     # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
-    scratch = work.phi.shape[0] - 1
     for i in range(m):
         c = work.row_con[i]
         p = model.con_friction_partner[c]
         if p < 0 or data.active[p] == 1 or model.con_friction[c] == 0.0:
             continue
-        evaluate_constraint(model, data, work, p, t, q, qd, scratch)
-        v = 0.0
-        for slot in range(2):
-            b = work.rows_body[scratch, slot]
-            if b >= 0:
-                for k in range(3):
-                    v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
+        v = row_velocity(model, data, work, p, t, q, qd)
         work.energy[1] -= data.slip_sign[c] * model.con_friction[c] * work.lam[i] * v
     return m
 
@@ -445,3 +426,4 @@ def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
 # cached entry points for calls from Python (see inversim.engine.jit)
 accelerations_entry = entry(accelerations)
 evaluate_constraint_entry = entry(evaluate_constraint)
+row_velocity_entry = entry(row_velocity)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .dynamics import accelerations, evaluate_constraint
+from .dynamics import accelerations, evaluate_constraint, row_velocity
 from .jit import entry
 from .types import (
     GUARD_COORDINATE,
@@ -95,14 +95,7 @@ def guard_values(model, data, work, t, y, out):
                 out[g] = 1.0  # no contact, no friction event
             elif data.active[p] == 0:
                 # slipping: -s v_t > 0 while the slip goes on; it falls to 0 when it stops
-                evaluate_constraint(model, data, work, p, t, q, qd, scratch)
-                v = 0.0
-                for slot in range(2):
-                    b = work.rows_body[scratch, slot]
-                    if b >= 0:
-                        for k in range(3):
-                            v += work.jac[scratch, 3 * slot + k] * qd[3 * b + k]
-                out[g] = -data.slip_sign[idx] * v
+                out[g] = -data.slip_sign[idx] * row_velocity(model, data, work, p, t, q, qd)
         elif kind == GUARD_COORDINATE:
             out[g] = q[idx] - model.guard_value[g]
         elif kind == GUARD_VELOCITY:

@@ -25,15 +25,6 @@ def rotate(theta, u, v):
 
 
 @njit(cache=True, inline="always")
-def body_pose(q, qd, b):
-    """``(x, y, theta, vx, vy, omega)`` of body ``b``; ground returns zeros."""
-    if b < 0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    k = 3 * b
-    return q[k], q[k + 1], q[k + 2], qd[k], qd[k + 1], qd[k + 2]
-
-
-@njit(cache=True, inline="always")
 def point(q, qd, b, u, v):
     """Ground position, velocity and lever arm of the body point ``(u, v)`` of body ``b``.
 

@@ -15,6 +15,7 @@ import numpy as np
 from .assembly import assemble as assemble_state
 from .dynamics import accelerations_entry as accelerations
 from .dynamics import evaluate_constraint_entry as evaluate_constraint
+from .dynamics import row_velocity_entry as row_velocity
 from .events import guard_values_entry as guard_values
 from .integrate import (
     N_EXTRA,
@@ -321,17 +322,8 @@ class _Driver:
     def slip_velocity(self, p: int, t: float, y) -> float:
         """Velocity along the tangential lock ``p`` (its row times qd)."""
         nq = self.nq
-        scratch = self.work.phi.shape[0] - 1
-        evaluate_constraint(self.model, self.data, self.work, p, t, y[:nq], y[nq:2 * nq],
-                            scratch)
-        w = self.work
-        v = 0.0
-        for slot in range(2):
-            b = int(w.rows_body[scratch, slot])
-            if b >= 0:
-                v += float(np.dot(w.jac[scratch, 3 * slot:3 * slot + 3],
-                                  y[nq + 3 * b:nq + 3 * b + 3]))
-        return v
+        return float(row_velocity(self.model, self.data, self.work, p, t, y[:nq],
+                                  y[nq:2 * nq]))
 
     def slip(self, c: int, t: float, y, lam_t: float) -> None:
         """The lock of contact ``c`` lets go: friction keeps the direction of its force."""
