@@ -330,25 +330,28 @@ def _run_pool(
     todo = iter(chunks)
     max_in_flight = 2 * n_workers  # bounded, so that Ctrl-C has little to cancel
     clean = False
+    index = None
     try:
-        for index, pairs in _take(todo, max_in_flight):
-            pending[executor.submit(evaluate_chunk, pairs)] = index
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                index = pending.pop(fut)
-                try:
+        try:
+            for first, pairs in _take(todo, max_in_flight):
+                pending[executor.submit(evaluate_chunk, pairs)] = first
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    index = pending.pop(fut)
                     rows = fut.result()
-                except BrokenProcessPool as exc:
-                    raise RuntimeError(
-                        "a worker process died while evaluating chunk "
-                        f"{index} (a crash inside the model?); finished chunks are kept - run "
-                        "again with the same out_dir to resume, or with workers=1 to see the "
-                        "failing run"
-                    ) from exc
-                deliver(index, rows)
-                for nxt_index, nxt_pairs in _take(todo, 1):
-                    pending[executor.submit(evaluate_chunk, nxt_pairs)] = nxt_index
+                    deliver(index, rows)
+                    index = None
+                    for nxt_index, nxt_pairs in _take(todo, 1):
+                        # submitting to a pool that just broke raises here too
+                        pending[executor.submit(evaluate_chunk, nxt_pairs)] = nxt_index
+        except BrokenProcessPool as exc:
+            where = f"chunk {index}" if index is not None else "a chunk"
+            raise RuntimeError(
+                f"a worker process died while evaluating {where} (a crash inside the "
+                "model?); finished chunks are kept - run again with the same out_dir to "
+                "resume, or with workers=1 to see the failing run"
+            ) from exc
         clean = True
     finally:
         if clean:
