@@ -84,8 +84,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
-import numba
 import numpy as np
+
+from .jit import kernel
 
 __all__ = [
     "Curve",
@@ -125,13 +126,13 @@ _ELLIPSE_MAX_WIDTH = math.pi / 32.0
 
 
 # ======================================================================= numba core
-@numba.njit(cache=True)
+@kernel
 def curve_length(blob):
     """Total arc length (m) of the compiled curve ``blob``."""
     return blob[1]
 
 
-@numba.njit(cache=True)
+@kernel
 def _wrap(s, length):
     """``s`` modulo ``length`` in ``[0, length)``."""
     r = s - length * math.floor(s / length)
@@ -140,7 +141,7 @@ def _wrap(s, length):
     return r
 
 
-@numba.njit(cache=True)
+@kernel
 def _find_segment(blob, s):
     """Index of the last segment whose s_start <= s (0 if s is before every start)."""
     lo = 0
@@ -154,7 +155,7 @@ def _find_segment(blob, s):
     return lo
 
 
-@numba.njit(cache=True)
+@kernel
 def curve_segment(blob, s):
     """Index of the segment of ``blob`` that holds arc length ``s``.
 
@@ -167,7 +168,7 @@ def curve_segment(blob, s):
     return _find_segment(blob, s)
 
 
-@numba.njit(cache=True)
+@kernel
 def _find_knot(blob, base, n, value):
     """Largest j in [0, n-2] with blob[base + j] <= value (blob[base:base+n] increasing)."""
     lo = 0
@@ -181,7 +182,7 @@ def _find_knot(blob, base, n, value):
     return lo
 
 
-@numba.njit(cache=True)
+@kernel
 def _param_derivs(blob, p, code, j, v):
     """Point, first and second derivative with respect to the curve parameter v.
 
@@ -222,7 +223,7 @@ def _param_derivs(blob, p, code, j, v):
     )
 
 
-@numba.njit(cache=True)
+@kernel
 def _speed(blob, p, code, j, v):
     """|dC/dv| of an ellipse or spline segment."""
     if code == ELLIPTICAL_ARC:
@@ -239,7 +240,7 @@ def _speed(blob, p, code, j, v):
     return math.sqrt(dx * dx + dy * dy)
 
 
-@numba.njit(cache=True)
+@kernel
 def _partial_length(blob, p, code, j, v0, v1):
     """Arc length between parameters v0 and v1 inside knot interval j (Gauss-Legendre)."""
     mid = 0.5 * (v0 + v1)
@@ -250,7 +251,7 @@ def _partial_length(blob, p, code, j, v0, v1):
     return total * half
 
 
-@numba.njit(cache=True)
+@kernel
 def _invert_arc_length(blob, p, code, s_local):
     """Curve parameter v and knot interval j at arc length ``s_local`` of a table segment."""
     n = int(blob[p])
@@ -307,7 +308,7 @@ def _invert_arc_length(blob, p, code, s_local):
     return v, j
 
 
-@numba.njit(cache=True)
+@kernel
 def _segment_eval(blob, index, s_local):
     """(x, y, tx, ty, kappa) at arc length ``s_local`` from the start of segment ``index``."""
     r = HEADER_SIZE + index * RECORD_SIZE
@@ -337,7 +338,7 @@ def _segment_eval(blob, index, s_local):
     return x, y, dx / speed, dy / speed, (dx * ddy - dy * ddx) / (speed * speed * speed)
 
 
-@numba.njit(cache=True)
+@kernel
 def curve_eval(blob, s):
     """Point, unit tangent and signed curvature at arc length ``s``.
 
@@ -368,7 +369,7 @@ def curve_eval(blob, s):
     return _segment_eval(blob, index, s - blob[HEADER_SIZE + index * RECORD_SIZE + 1])
 
 
-@numba.njit(cache=True)
+@kernel
 def _foot_residual(blob, px, py, s):
     """f(s) = t.(P - C) and f'(s) = kappa n.(P - C) - 1 of the closest-point condition."""
     x, y, tx, ty, kappa = curve_eval(blob, s)
@@ -377,13 +378,13 @@ def _foot_residual(blob, px, py, s):
     return tx * dx + ty * dy, kappa * (tx * dy - ty * dx) - 1.0
 
 
-@numba.njit(cache=True)
+@kernel
 def _distance2(blob, px, py, s):
     x, y, _, _, _ = curve_eval(blob, s)
     return (px - x) ** 2 + (py - y) ** 2
 
 
-@numba.njit(cache=True)
+@kernel
 def _samples_in_segment(blob, index):
     """How many sub-intervals the coarse search uses on segment ``index``."""
     r = HEADER_SIZE + index * RECORD_SIZE
@@ -396,7 +397,7 @@ def _samples_in_segment(blob, index):
     return max(4, 2 * (int(blob[r + 3]) - 1))
 
 
-@numba.njit(cache=True)
+@kernel
 def _bracketed_closest(blob, px, py, a, b, s, tolerance):
     """Newton on f inside a bracket with f(a) > 0 >= f(b), bisecting when Newton leaves it."""
     for _ in range(200):
@@ -421,7 +422,7 @@ def _bracketed_closest(blob, px, py, a, b, s, tolerance):
     return s
 
 
-@numba.njit(cache=True)
+@kernel
 def _golden_closest(blob, px, py, lo, hi, tolerance):
     """Minimize the distance on [lo, hi] by golden-section search, then polish (last resort)."""
     ratio = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -455,7 +456,7 @@ def _golden_closest(blob, px, py, lo, hi, tolerance):
     return 0.5 * (a + b)
 
 
-@numba.njit(cache=True)
+@kernel
 def _coarse_closest(blob, px, py, tolerance):
     """Nearest sample over the whole curve, then a bracketed refinement around it."""
     length = blob[1]
@@ -499,7 +500,7 @@ def _coarse_closest(blob, px, py, tolerance):
     return s
 
 
-@numba.njit(cache=True)
+@kernel
 def curve_closest(blob, px, py, s_guess):
     """Arc length of the point of the curve nearest to ``(px, py)``.
 
@@ -551,7 +552,7 @@ def curve_closest(blob, px, py, s_guess):
     return _coarse_closest(blob, px, py, tolerance)
 
 
-@numba.njit(cache=True)
+@kernel
 def _curve_eval_many(blob, s_values, out):
     """Fill ``out[k] = curve_eval(blob, s_values[k])`` (for the vectorized Python API)."""
     for k in range(s_values.size):

@@ -7,40 +7,89 @@ positive semi-definite) and ``qdd = M^-1 (Q + Phi_q^T lambda)``.  ``S`` is built
 compact two-body rows without forming ``Phi_q``.  It is factored by Cholesky; a pivot that
 vanishes relative to its diagonal means the active rows are dependent (a redundant constraint
 or a singular pose such as a leg stretched straight), and the solve then falls back to the
-eigen-decomposition, giving the minimum-norm multipliers, and reports the rank loss.
+pivoted Cholesky factorization, giving the minimum-norm multipliers, and reports the rank loss.
+
+``S`` is sparse: two rows couple only through a body they share.  It is built body by body
+(for every body, the pairs of rows that act on it) and factored within its envelope: row
+``i`` of the factor has no entries left of the first column ``work.first[i]`` where ``S`` has
+one, so those are skipped.  All of this is in kernels that do not allocate
+(:mod:`inversim.engine.jit`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .constraints import dispatch as constraint_dispatch
 from .forces import dispatch as force_dispatch
-from .jit import entry
+from .jit import entry, kernel
 
 RANK_TOLERANCE = 1e-10
 
 
-@njit(cache=True)
+@kernel(inline=True)
+def applied_forces(model, data, work, t, q, qd):
+    """Gravity and the force elements into ``work.Q``; energies into ``work.energy``."""
+    Q = work.Q
+    mass = model.mass
+    grav = model.gravity
+    grav_pot = 0.0
+    for b in range(model.n_bodies):
+        mb = mass[3 * b]
+        Q[3 * b] = mb * grav[0]
+        Q[3 * b + 1] = mb * grav[1]
+        Q[3 * b + 2] = 0.0
+        grav_pot -= mb * (grav[0] * q[3 * b] + grav[1] * q[3 * b + 1])
+    pot = 0.0
+    diss = 0.0
+    inp = 0.0
+    fk = model.frc_kind
+    for f in range(fk.shape[0]):
+        p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, model.blob, q, qd,
+                                    t, Q)
+        pot += p_
+        diss += d_
+        inp += i_
+    work.energy[0] = pot
+    work.energy[1] = diss
+    work.energy[2] = inp
+    work.energy[3] = grav_pot
+
+
+@kernel
 def assemble_rows(model, data, work, t, q, qd):
     """Evaluate every active constraint into the compact rows of ``work``; return the count."""
     r = 0
-    for c in range(model.con_kind.shape[0]):
-        if data.active[c] == 0:
+    ck = model.con_kind
+    cr = model.con_rows
+    act = data.active
+    for c in range(ck.shape[0]):
+        if act[c] == 0:
             continue
-        n = model.con_rows[c]
         constraint_dispatch(
-            model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, t,
+            ck[c], model.con_int, model.con_float, model.blob, q, qd, t,
             data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
         )
-        for k in range(n):
+        for k in range(cr[c]):
             work.row_con[r + k] = c
-        r += n
+        r += cr[c]
     return r
 
 
-@njit(cache=True)
+@kernel(inline=True)
+def slipping_contacts(model, data, work, m):
+    """Whether an active row belongs to a normal contact whose Coulomb lock slips."""
+    for i in range(m):
+        c = work.row_con[i]
+        if i > 0 and work.row_con[i - 1] == c:
+            continue
+        p = model.con_friction_partner[c]
+        if p >= 0 and data.active[p] == 0 and model.con_friction[c] != 0.0:
+            return True
+    return False
+
+
+@kernel
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
     """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
     constraint_dispatch(
@@ -49,7 +98,7 @@ def evaluate_constraint(model, data, work, c, t, q, qd, r):
     )
 
 
-@njit(cache=True)
+@kernel
 def row_velocity(model, data, work, c, t, q, qd):
     """``Phi_q qd + Phi_t`` of constraint ``c`` (one row, active or not), via the scratch row;
     e.g. the slip velocity along a friction lock."""
@@ -64,7 +113,7 @@ def row_velocity(model, data, work, c, t, q, qd):
     return v
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def jac_times(work, m, x, out):
     """``out = Phi_q x`` over the first ``m`` compact rows."""
     for i in range(m):
@@ -78,7 +127,7 @@ def jac_times(work, m, x, out):
         out[i] = s
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def add_jac_transpose(work, m, lam, scale, out):
     """``out += scale * M^-1 Phi_q^T lam`` if ``scale`` is the inverse mass, else plain."""
     for i in range(m):
@@ -94,62 +143,84 @@ def add_jac_transpose(work, m, lam, scale, out):
                 out[3 * b + 2] += scale[3 * b + 2] * work.jac[i, o + 2] * li
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def build_schur(model, work, m):
-    """``S = Phi_q M^-1 Phi_q^T`` into ``work.S[:m, :m]``."""
+    """Lower triangle of ``S = Phi_q M^-1 Phi_q^T`` into ``work.S[:m, :m]``, and for every
+    row the first column of its envelope into ``work.first`` (the upper triangle is left
+    as it was)."""
     S = work.S
+    rb = work.rows_body
+    jac = work.jac
     inv = model.inv_mass
+    count = work.body_count
+    rows = work.body_rows
+    first = work.first
+    for b in range(model.n_bodies):
+        count[b] = 0
     for i in range(m):
-        for j in range(i, m):
-            s = 0.0
-            for si in range(2):
-                b = work.rows_body[i, si]
-                if b < 0:
-                    continue
-                for sj in range(2):
-                    if work.rows_body[j, sj] == b:
-                        oi = 3 * si
-                        oj = 3 * sj
-                        s += (work.jac[i, oi] * inv[3 * b] * work.jac[j, oj]
-                              + work.jac[i, oi + 1] * inv[3 * b + 1] * work.jac[j, oj + 1]
-                              + work.jac[i, oi + 2] * inv[3 * b + 2] * work.jac[j, oj + 2])
-            S[i, j] = s
-            S[j, i] = s
+        first[i] = i
+        for j in range(i + 1):
+            S[i, j] = 0.0
+        for slot in range(2):
+            b = rb[i, slot]
+            if b >= 0:
+                rows[b, count[b]] = 2 * i + slot
+                count[b] += 1
+    for b in range(model.n_bodies):
+        ix = inv[3 * b]
+        iy = inv[3 * b + 1]
+        it = inv[3 * b + 2]
+        for a in range(count[b]):
+            i = rows[b, a] >> 1
+            oi = 3 * (rows[b, a] & 1)
+            wx = jac[i, oi] * ix
+            wy = jac[i, oi + 1] * iy
+            wt = jac[i, oi + 2] * it
+            for c in range(a + 1):
+                # a body's rows were listed in increasing order, so j <= i
+                j = rows[b, c] >> 1
+                oj = 3 * (rows[b, c] & 1)
+                S[i, j] += wx * jac[j, oj] + wy * jac[j, oj + 1] + wt * jac[j, oj + 2]
+                if j < first[i]:
+                    first[i] = j
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def factor(work, m):
-    """Cholesky of ``S`` into ``L``; returns the number of vanishing pivots (rank loss)."""
+    """Cholesky factor ``L`` of ``S`` within its envelope.  Returns 0, or 1 at the first pivot
+    that vanishes relative to its diagonal (the rows are dependent: rank loss)."""
     S = work.S
     L = work.L
-    deficient = 0
+    first = work.first
     for j in range(m):
+        fj = first[j]
         d = S[j, j]
-        for k in range(j):
+        for k in range(fj, j):
             d -= L[j, k] * L[j, k]
         if d <= RANK_TOLERANCE * max(S[j, j], 1e-300):
-            deficient += 1
-            L[j, j] = 0.0
-            for i in range(j + 1, m):
-                L[i, j] = 0.0
-            continue
+            return 1
         d = np.sqrt(d)
         L[j, j] = d
         for i in range(j + 1, m):
+            fi = first[i]
+            if fi > j:
+                L[i, j] = 0.0
+                continue
             s = S[i, j]
-            for k in range(j):
+            for k in range(max(fi, fj), j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / d
-    return deficient
+    return 0
 
 
-@njit(cache=True)
+@kernel(inline=True)
 def solve_factored(work, m, b, x):
     """Solve ``S x = b`` with the Cholesky factor (full rank)."""
     L = work.L
+    first = work.first
     for i in range(m):
         s = b[i]
-        for k in range(i):
+        for k in range(first[i], i):
             s -= L[i, k] * x[k]
         x[i] = s / L[i, i]
     for i in range(m - 1, -1, -1):
@@ -159,39 +230,114 @@ def solve_factored(work, m, b, x):
         x[i] = s / L[i, i]
 
 
-@njit(cache=True)
+@kernel
 def solve_min_norm(work, m, b, x):
-    """Minimum-norm least-squares solution of ``S x = b`` (``S`` symmetric, rank deficient)."""
-    S = np.ascontiguousarray(work.S[:m, :m])
-    w, v = np.linalg.eigh(S)
-    cutoff = RANK_TOLERANCE * max(np.max(np.abs(w)), 1e-300) * 10.0
+    """Minimum-norm solution ``x = S^+ b`` of ``S x = b`` (``S`` symmetric positive
+    semi-definite, rank deficient); returns the rank.  ``work.S`` is overwritten.
+
+    Without allocating (kernels do not manage memory): a Cholesky factorization with symmetric
+    pivoting ``P^T S P = G G^T`` (``G`` m x r, stopped when every remaining pivot has
+    vanished relative to its own diagonal, the test of :func:`factor`), then
+    ``S^+ = P G (G^T G)^-2 G^T P^T``, which holds because ``G`` has full column rank.
+    """
+    W = work.L
+    S = work.S
+    perm = work.perm
+    bp = work.tmp_rows
+    v = work.tmp_rows2
+    for i in range(m):  # build_schur leaves only the lower triangle
+        for k in range(i):
+            S[k, i] = S[i, k]
     for i in range(m):
-        x[i] = 0.0
-    for k in range(m):
-        if abs(w[k]) <= cutoff:
-            continue
-        proj = 0.0
-        for i in range(m):
-            proj += v[i, k] * b[i]
-        proj /= w[k]
-        for i in range(m):
-            x[i] += v[i, k] * proj
+        perm[i] = i
+        for k in range(m):
+            W[i, k] = S[i, k]
+    r = 0
+    for j in range(m):
+        best = -1
+        best_d = 0.0
+        for i in range(j, m):
+            d = W[i, i]
+            if d > RANK_TOLERANCE * max(S[perm[i], perm[i]], 1e-300) and d > best_d:
+                best = i
+                best_d = d
+        if best < 0:
+            break
+        if best != j:  # symmetric swap of rows and columns j, best
+            for k in range(m):
+                W[j, k], W[best, k] = W[best, k], W[j, k]
+            for k in range(m):
+                W[k, j], W[k, best] = W[k, best], W[k, j]
+            perm[j], perm[best] = perm[best], perm[j]
+        d = np.sqrt(W[j, j])
+        W[j, j] = d
+        for i in range(j + 1, m):
+            W[i, j] /= d
+        for i in range(j + 1, m):
+            for k in range(j + 1, i + 1):
+                W[i, k] -= W[i, j] * W[k, j]
+                W[k, i] = W[i, k]
+        r += 1
+    # u = G^T P^T b
+    for i in range(m):
+        bp[i] = b[perm[i]]
+    for k in range(r):
+        acc = 0.0
+        for i in range(k, m):
+            acc += W[i, k] * bp[i]
+        v[k] = acc
+    # C = G^T G (r x r) and its Cholesky factor, both in S
+    for a in range(r):
+        for c in range(a + 1):
+            acc = 0.0
+            for i in range(a, m):
+                acc += W[i, a] * W[i, c]
+            S[a, c] = acc
+    for j in range(r):
+        d = S[j, j]
+        for k in range(j):
+            d -= S[j, k] * S[j, k]
+        d = np.sqrt(max(d, 1e-300))
+        S[j, j] = d
+        for i in range(j + 1, r):
+            acc = S[i, j]
+            for k in range(j):
+                acc -= S[i, k] * S[j, k]
+            S[i, j] = acc / d
+    for _ in range(2):  # v <- C^-1 v, twice
+        for i in range(r):
+            acc = v[i]
+            for k in range(i):
+                acc -= S[i, k] * v[k]
+            v[i] = acc / S[i, i]
+        for i in range(r - 1, -1, -1):
+            acc = v[i]
+            for k in range(i + 1, r):
+                acc -= S[k, i] * v[k]
+            v[i] = acc / S[i, i]
+    # x = P G v
+    for i in range(m):
+        acc = 0.0
+        for k in range(min(i + 1, r)):
+            acc += W[i, k] * v[k]
+        x[perm[i]] = acc
+    return r
 
 
-@njit(cache=True)
-def solve_schur(work, m, b, x):
-    """Factor ``S`` and solve ``S x = b``; returns the rank deficiency."""
+@kernel(inline=True)
+def solve_schur(work, m, b, x, factored=False):
+    """Solve ``S x = b`` (``S`` from :func:`build_schur`), factoring it first unless
+    ``factored`` says ``work.L`` already holds its factor; returns the rank deficiency (then
+    ``x`` is the minimum-norm solution)."""
     if m == 0:
         return 0
-    deficient = factor(work, m)
-    if deficient == 0:
+    if factored or factor(work, m) == 0:
         solve_factored(work, m, b, x)
-    else:
-        solve_min_norm(work, m, b, x)
-    return deficient
+        return 0
+    return m - solve_min_norm(work, m, b, x)
 
 
-@njit(cache=True)
+@kernel
 def friction_directions(model, data, work, t, q, qd, m):
     """Force directions ``fjac``: the Jacobian, except on the rows of normal contacts whose
     Coulomb lock slips, where the friction force ``s mu f_n`` along the lock's direction is
@@ -220,7 +366,7 @@ def friction_directions(model, data, work, t, q, qd, m):
     return n_fric
 
 
-@njit(cache=True)
+@kernel
 def build_general(model, work, m):
     """``S = Phi_q M^-1 F^T`` (``F`` the force directions), not symmetric."""
     S = work.S
@@ -242,7 +388,75 @@ def build_general(model, work, m):
             S[i, j] = s
 
 
-@njit(cache=True)
+@kernel
+def solve_general(work, m, b, x):
+    """Solve the non-symmetric ``S x = b`` (``work.S`` overwritten); returns the rank.
+
+    LU with partial pivoting; if a pivot vanishes (relative to the largest entry of ``S``)
+    the least-squares solution of least norm instead, as ``(S^T S)^+ S^T b`` through
+    :func:`solve_min_norm`.
+    """
+    S = work.S
+    W = work.L
+    perm = work.perm
+    y = work.tmp_rows
+    scale = 0.0
+    for i in range(m):
+        perm[i] = i
+        for k in range(m):
+            W[i, k] = S[i, k]
+            scale = max(scale, abs(S[i, k]))
+    singular = scale == 0.0
+    for j in range(m):
+        if singular:
+            break
+        p = j
+        for i in range(j + 1, m):
+            if abs(W[i, j]) > abs(W[p, j]):
+                p = i
+        if abs(W[p, j]) <= 1e-12 * scale:
+            singular = True
+            break
+        if p != j:
+            for k in range(m):
+                W[j, k], W[p, k] = W[p, k], W[j, k]
+            perm[j], perm[p] = perm[p], perm[j]
+        for i in range(j + 1, m):
+            f = W[i, j] / W[j, j]
+            W[i, j] = f
+            for k in range(j + 1, m):
+                W[i, k] -= f * W[j, k]
+    if not singular:
+        for i in range(m):
+            acc = b[perm[i]]
+            for k in range(i):
+                acc -= W[i, k] * y[k]
+            y[i] = acc
+        for i in range(m - 1, -1, -1):
+            acc = y[i]
+            for k in range(i + 1, m):
+                acc -= W[i, k] * x[k]
+            x[i] = acc / W[i, i]
+        return m
+    # normal equations: S^T S into W, S^T b into the right-hand side, then min-norm
+    rhs2 = work.tmp_rows3
+    for i in range(m):
+        acc = 0.0
+        for k in range(m):
+            acc += S[k, i] * b[k]
+        rhs2[i] = acc
+        for j in range(m):
+            acc = 0.0
+            for k in range(m):
+                acc += S[k, i] * S[k, j]
+            W[i, j] = acc
+    for i in range(m):
+        for j in range(m):
+            S[i, j] = W[i, j]
+    return solve_min_norm(work, m, rhs2, x)
+
+
+@kernel
 def add_force_transpose(work, m, lam, scale, out):
     """``out += scale * F^T lam`` with the force directions ``fjac``."""
     for i in range(m):
@@ -258,147 +472,36 @@ def add_force_transpose(work, m, lam, scale, out):
                 out[3 * b + 2] += scale[3 * b + 2] * work.fjac[i, o + 2] * li
 
 
-@njit(cache=True)
+@kernel
 def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
 
-    Written as one function on purpose: every call between separately cached numba kernels
-    costs a reference-count round trip per array argument (about a microsecond for the
-    ``Model``/``Data``/``Work`` tuples), so the force loop, the row assembly, the Schur
-    complement, its Cholesky factorization and the back-substitution are inline here (half
-    the time of the same steps as calls, measured on chain4).  The helpers above serve projection,
-    events and outputs, and the rank-deficient and friction cases.
+    Also leaves the energies of the force elements in ``work.energy``, the active rows in
+    ``work`` and the rank deficiency of the solve in ``work.rank[1]``.
     """
-    nq = q.shape[0]
-    Q = work.Q
+    applied_forces(model, data, work, t, q, qd)
+    m = assemble_rows(model, data, work, t, q, qd)
     inv = model.inv_mass
-    mass = model.mass
-    grav = model.gravity
-    blob = model.blob
-    grav_pot = 0.0
-    for b in range(model.n_bodies):
-        mb = mass[3 * b]
-        Q[3 * b] = mb * grav[0]
-        Q[3 * b + 1] = mb * grav[1]
-        Q[3 * b + 2] = 0.0
-        grav_pot -= mb * (grav[0] * q[3 * b] + grav[1] * q[3 * b + 1])
-    pot = 0.0
-    diss = 0.0
-    inp = 0.0
-    fk = model.frc_kind
-    for f in range(fk.shape[0]):
-        p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, blob, q, qd, t, Q)
-        pot += p_
-        diss += d_
-        inp += i_
-    work.energy[0] = pot
-    work.energy[1] = diss
-    work.energy[2] = inp
-    work.energy[3] = grav_pot
-    # active rows
-    ck = model.con_kind
-    cr = model.con_rows
-    act = data.active
-    rb = work.rows_body
-    jac = work.jac
-    gam = work.gamma
-    rc = work.row_con
-    r = 0
-    has_friction = False
-    for c in range(ck.shape[0]):
-        if act[c] == 0:
-            continue
-        constraint_dispatch(ck[c], model.con_int, model.con_float, blob, q, qd, t,
-                            data.con_state, c, r, rb, jac, work.phi, work.phit, gam)
-        for k in range(cr[c]):
-            rc[r + k] = c
-        r += cr[c]
-        p = model.con_friction_partner[c]
-        if p >= 0 and act[p] == 0 and model.con_friction[c] != 0.0:
-            has_friction = True
-    m = r
     tmp = work.tmp_q
-    for k in range(nq):
-        tmp[k] = inv[k] * Q[k]
-    for k in range(nq):
+    for k in range(q.shape[0]):
+        tmp[k] = inv[k] * work.Q[k]
         qdd[k] = tmp[k]
     work.rank[0] = m
     work.rank[1] = 0
     if m == 0:
         return 0
-    if has_friction:
+    if slipping_contacts(model, data, work, m):
         return _accelerations_with_friction(model, data, work, t, q, qd, qdd, m)
-    S = work.S
-    L = work.L
-    rhs = work.rhs
-    lam = work.lam
+    jac_times(work, m, tmp, work.rhs)
     for i in range(m):
-        s = 0.0
-        for slot in range(2):
-            b = rb[i, slot]
-            if b >= 0:
-                o = 3 * slot
-                s += jac[i, o] * tmp[3 * b] + jac[i, o + 1] * tmp[3 * b + 1] \
-                    + jac[i, o + 2] * tmp[3 * b + 2]
-        rhs[i] = gam[i] - s
-        for j in range(i, m):
-            s = 0.0
-            for si in range(2):
-                b = rb[i, si]
-                if b < 0:
-                    continue
-                for sj in range(2):
-                    if rb[j, sj] == b:
-                        oi = 3 * si
-                        oj = 3 * sj
-                        s += (jac[i, oi] * inv[3 * b] * jac[j, oj]
-                              + jac[i, oi + 1] * inv[3 * b + 1] * jac[j, oj + 1]
-                              + jac[i, oi + 2] * inv[3 * b + 2] * jac[j, oj + 2])
-            S[i, j] = s
-            S[j, i] = s
-    deficient = 0
-    for j in range(m):
-        dd = S[j, j]
-        for k in range(j):
-            dd -= L[j, k] * L[j, k]
-        if dd <= RANK_TOLERANCE * max(S[j, j], 1e-300):
-            deficient += 1
-            break
-        dd = np.sqrt(dd)
-        L[j, j] = dd
-        for i in range(j + 1, m):
-            s = S[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / dd
-    if deficient == 0:
-        for i in range(m):
-            s = rhs[i]
-            for k in range(i):
-                s -= L[i, k] * lam[k]
-            lam[i] = s / L[i, i]
-        for i in range(m - 1, -1, -1):
-            s = lam[i]
-            for k in range(i + 1, m):
-                s -= L[k, i] * lam[k]
-            lam[i] = s / L[i, i]
-    else:
-        work.rank[1] = solve_schur(work, m, rhs, lam)
-    for i in range(m):
-        li = lam[i]
-        if li == 0.0:
-            continue
-        for slot in range(2):
-            b = rb[i, slot]
-            if b >= 0:
-                o = 3 * slot
-                qdd[3 * b] += inv[3 * b] * jac[i, o] * li
-                qdd[3 * b + 1] += inv[3 * b + 1] * jac[i, o + 1] * li
-                qdd[3 * b + 2] += inv[3 * b + 2] * jac[i, o + 2] * li
+        work.rhs[i] = work.gamma[i] - work.rhs[i]
+    build_schur(model, work, m)
+    work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
+    add_jac_transpose(work, m, work.lam, inv, qdd)
     return m
 
 
-@njit(cache=True)
+@kernel
 def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
     """The sliding-friction case: non-symmetric ``Phi_q M^-1 F^T``; ``qdd`` holds ``M^-1 Q``."""
     friction_directions(model, data, work, t, q, qd, m)
@@ -406,11 +509,7 @@ def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
     for i in range(m):
         work.rhs[i] = work.gamma[i] - work.rhs[i]
     build_general(model, work, m)
-    sol = np.linalg.lstsq(np.ascontiguousarray(work.S[:m, :m]),
-                          np.ascontiguousarray(work.rhs[:m]), 1e-12)
-    for i in range(m):
-        work.lam[i] = sol[0][i]
-    work.rank[1] = m - sol[2]
+    work.rank[1] = m - solve_general(work, m, work.rhs, work.lam)
     add_force_transpose(work, m, work.lam, model.inv_mass, qdd)
     # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
     for i in range(m):

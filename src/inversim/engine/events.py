@@ -17,10 +17,8 @@ a crossing is located by the Illinois method on the step's continuous extension,
 
 from __future__ import annotations
 
-from numba import njit
-
 from .dynamics import accelerations, evaluate_constraint, row_velocity
-from .jit import entry
+from .jit import entry, kernel
 from .types import (
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
@@ -32,78 +30,94 @@ from .types import (
 EVENT_TIME_TOLERANCE = 1e-13
 
 
-@njit(cache=True)
-def guard_values(model, data, work, t, y, out):
-    """Every guard at ``(t, y)`` into ``out``.  Computes the multipliers once."""
+@kernel(inline=True)
+def needs_multipliers(model, data, g):
+    """Whether guard ``g`` reads the multipliers (an active unilateral or friction contact)."""
+    kind = model.guard_kind[g]
+    return (kind == GUARD_UNILATERAL or kind == GUARD_FRICTION) \
+        and data.active[model.guard_index[g]] == 1
+
+
+@kernel
+def guard_value(model, data, work, g, t, q, qd, m, fresh=False):
+    """Guard ``g`` at ``(t, q, qd)``; where it :func:`needs_multipliers`, those of the ``m``
+    active rows at this state must be in ``work.lam``.  ``fresh``: the last right-hand side
+    was at this state, so the active constraints' warm starts (the nearest curve points) are
+    current and need no new evaluation."""
+    kind = model.guard_kind[g]
+    idx = model.guard_index[g]
+    scratch = work.phi.shape[0] - 1
+    if kind == GUARD_UNILATERAL:
+        if data.active[idx] == 1:
+            for i in range(m):
+                if work.row_con[i] == idx:
+                    return work.lam[i]
+            return 0.0
+        master = model.con_follows[idx]
+        if master >= 0 and data.active[master] == 0:
+            return 1.0  # follows a released constraint: cannot close on its own
+        evaluate_constraint(model, data, work, idx, t, q, qd, scratch)
+        return work.phi[scratch]
+    if kind == GUARD_CURVE_JOIN:
+        if not (fresh and data.active[idx] == 1):
+            evaluate_constraint(model, data, work, idx, t, q, qd, scratch)  # the nearest s
+        return data.con_state[idx] - model.guard_value[g]
+    if kind == GUARD_FRICTION:
+        p = model.con_friction_partner[idx]
+        if data.active[idx] == 0:
+            return 1.0  # no contact, no friction event
+        if data.active[p] == 0:
+            # slipping: -s v_t > 0 while the slip goes on; it falls to 0 when it stops
+            return -data.slip_sign[idx] * row_velocity(model, data, work, p, t, q, qd)
+        ln = 0.0
+        lt = 0.0
+        for i in range(m):
+            if work.row_con[i] == idx:
+                ln = work.lam[i]
+            elif work.row_con[i] == p:
+                lt = work.lam[i]
+        return model.con_friction[idx] * ln - abs(lt)  # stick holds while > 0
+    if kind == GUARD_COORDINATE:
+        return q[idx] - model.guard_value[g]
+    if kind == GUARD_VELOCITY:
+        return qd[idx] - model.guard_value[g]
+    return 1.0
+
+
+@kernel
+def guard_values(model, data, work, t, y, out, fresh=False):
+    """Every guard at ``(t, y)`` into ``out``.  The multipliers are computed once, or not at
+    all when ``fresh`` says that the last right-hand side was at this state (then its
+    multipliers and warm starts serve)."""
     ng = model.guard_kind.shape[0]
     if ng == 0:
         return
     nq = model.mass.shape[0]
     q = y[:nq]
     qd = y[nq:2 * nq]
-    qdd = work.tmp_q  # accelerations are not needed, only the multipliers
-    need_lam = False
-    for g in range(ng):
-        kind = model.guard_kind[g]
-        if kind == GUARD_UNILATERAL and data.active[model.guard_index[g]] == 1:
-            need_lam = True
-        if kind == GUARD_FRICTION and data.active[model.guard_index[g]] == 1:
-            need_lam = True
-    m = 0
-    if need_lam:
-        m = accelerations(model, data, work, t, q, qd, work.scratch_qd)
+    m = work.rank[0]
+    if not fresh:
         for g in range(ng):
-            if model.guard_kind[g] == GUARD_UNILATERAL:
-                c = model.guard_index[g]
-                if data.active[c] == 1:
-                    value = 0.0
-                    for i in range(m):
-                        if work.row_con[i] == c:
-                            value = work.lam[i]
-                            break
-                    out[g] = value
-            elif model.guard_kind[g] == GUARD_FRICTION:
-                c = model.guard_index[g]
-                p = model.con_friction_partner[c]
-                if data.active[c] == 1 and data.active[p] == 1:
-                    ln = 0.0
-                    lt = 0.0
-                    for i in range(m):
-                        if work.row_con[i] == c:
-                            ln = work.lam[i]
-                        elif work.row_con[i] == p:
-                            lt = work.lam[i]
-                    out[g] = model.con_friction[c] * ln - abs(lt)  # stick holds while > 0
-    scratch = work.phi.shape[0] - 1
+            if needs_multipliers(model, data, g):
+                m = accelerations(model, data, work, t, q, qd, work.scratch_qd)
+                break
     for g in range(ng):
-        kind = model.guard_kind[g]
-        idx = model.guard_index[g]
-        if kind == GUARD_UNILATERAL:
-            if data.active[idx] == 0:
-                master = model.con_follows[idx]
-                if master >= 0 and data.active[master] == 0:
-                    out[g] = 1.0  # follows a released constraint: cannot close on its own
-                    continue
-                evaluate_constraint(model, data, work, idx, t, q, qd, scratch)
-                out[g] = work.phi[scratch]
-        elif kind == GUARD_CURVE_JOIN:
-            evaluate_constraint(model, data, work, idx, t, q, qd, scratch)
-            out[g] = data.con_state[idx] - model.guard_value[g]
-        elif kind == GUARD_FRICTION:
-            p = model.con_friction_partner[idx]
-            if data.active[idx] == 0:
-                out[g] = 1.0  # no contact, no friction event
-            elif data.active[p] == 0:
-                # slipping: -s v_t > 0 while the slip goes on; it falls to 0 when it stops
-                out[g] = -data.slip_sign[idx] * row_velocity(model, data, work, p, t, q, qd)
-        elif kind == GUARD_COORDINATE:
-            out[g] = q[idx] - model.guard_value[g]
-        elif kind == GUARD_VELOCITY:
-            out[g] = qd[idx] - model.guard_value[g]
-    _ = qdd
+        out[g] = guard_value(model, data, work, g, t, q, qd, m, fresh)
 
 
-@njit(cache=True)
+@kernel
+def guard_single(model, data, work, g, t, y):
+    """Guard ``g`` alone at ``(t, y)`` (the root finder needs no other)."""
+    nq = model.mass.shape[0]
+    q = y[:nq]
+    qd = y[nq:2 * nq]
+    m = work.rank[0]
+    if needs_multipliers(model, data, g):
+        m = accelerations(model, data, work, t, q, qd, work.scratch_qd)
+    return guard_value(model, data, work, g, t, q, qd, m)
+
+
+@kernel
 def crossed(direction, before, after):
     """Whether a guard went from ``before`` to ``after`` through zero in ``direction``."""
     falling = before > 0.0 and after <= 0.0

@@ -14,11 +14,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from .dynamics import accelerations
-from .events import EVENT_TIME_TOLERANCE, crossed, guard_values
-from .jit import entry
+from .events import EVENT_TIME_TOLERANCE, crossed, guard_single, guard_values
+from .jit import entry, kernel
 from .projection import project
 
 STATUS_DONE = 0
@@ -33,7 +32,7 @@ STATUS_PROJECTION_FAILED = -4
 N_EXTRA = 3  # work integrals appended to the state
 
 
-@njit(cache=True, inline="always")  # one call level less per stage
+@kernel
 def rhs(model, data, work, t, y, ydot):
     """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
     nq = model.mass.shape[0]
@@ -49,7 +48,7 @@ def rhs(model, data, work, t, y, ydot):
     return m
 
 
-@njit(cache=True)
+@kernel
 def dense(y0, y1, f0, f1, K, p, h, theta, out):
     """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
     n = y0.shape[0]
@@ -77,7 +76,7 @@ def dense(y0, y1, f0, f1, K, p, h, theta, out):
             out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
-@njit(cache=True)
+@entry  # allocates
 def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span):
     """Hairer-Wanner's starting step (as scipy's ``select_initial_step``)."""
     n = y0.shape[0]
@@ -106,8 +105,8 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
     return min(100 * h0, h1, t_span, max_step)
 
 
-@njit(cache=True)
-def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp, gtmp):
+@kernel
+def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp):
     """Illinois iteration for guard ``g`` on the step; returns ``(theta_left, theta_right)``."""
     a, b = 0.0, 1.0
     fa, fb = g0, g1
@@ -123,8 +122,7 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
         if not (a < m < b) or (b - a) > 0.5 and _ % 8 == 7:
             m = 0.5 * (a + b)
         dense(y0, y1, f0, f1, K, p, h, m, ytmp)
-        guard_values(model, data, work, t0 + m * h, ytmp, gtmp)
-        fm = gtmp[g]
+        fm = guard_single(model, data, work, g, t0 + m * h, ytmp)
         if crossed(direction, fa, fm) or (fm == 0.0):
             b, fb = m, fm
             if side == -1:
@@ -167,7 +165,6 @@ def integrate(
     f1 = np.empty(n)
     ytmp = np.empty(n)
     g_new = np.empty(max(ng, 1))
-    gtmp = np.empty(max(ng, 1))
     t = t0
     rhs(model, data, work, t, y, f0)
     counters[2] += 1
@@ -252,11 +249,12 @@ def integrate(
         event_g = -1
         theta_event = 2.0
         if ng > 0:
-            guard_values(model, data, work, t_new, y_new, g_new)
+            # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
+            guard_values(model, data, work, t_new, y_new, g_new, True)
             for g in range(ng):
                 if crossed(model.guard_direction[g], g_prev[g], g_new[g]):
                     tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
-                                    y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp, gtmp)
+                                    y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp)
                     if t + tl * h <= ignore_before:
                         continue
                     if tr < theta_event:
@@ -305,8 +303,10 @@ def integrate(
         if not adaptive:
             rhs(model, data, work, t, y, f0)  # fresh derivative at the projected state
             counters[2] += 1
-        if ng > 0:
-            guard_values(model, data, work, t, y, g_prev)
+        # the guards at the projected state are those before projection (it moves the state
+        # by the residual, ~1e-10, far below any guard's scale), as the derivative f0 is
+        for g in range(ng):
+            g_prev[g] = g_new[g]
         if record_steps:
             rec_t[rec_pos] = t
             rec_y[rec_pos, :] = y

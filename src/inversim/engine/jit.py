@@ -1,16 +1,25 @@
 """How the numba kernels are compiled and cached.
 
-Every kernel is ``njit(cache=True)``: compiled once per machine, loaded from numba's on-disk
-cache afterwards.  Python calls a few of them (``integrate``, ``evaluate_outputs``, the
-``*_entry`` names); :func:`entry` marks those.
+Every kernel is compiled once per machine and loaded from numba's on-disk cache afterwards
+(``cache=True``).  Two kinds of compiled function:
 
-Measured trade-off (``benchmarks/README.md``): a call between separately cached kernels
-cannot be inlined and costs a reference-count round trip per array argument, so the
-right-hand side pays a few microseconds of call overhead; compiling the inner kernels into
-each entry point instead (so LLVM may inline them) made the cached objects ten times larger
-(4.5 MB), a fresh process then took 4 s instead of 0.5 s to load them, and the kernels did
-not get faster because the dispatchers are too large to be inlined.  The next step is a
-model-specific right-hand side generated as one kernel (see the issue notes).
+:func:`kernel`
+    The numerical core (kinds, kinematics, curves, profiles, accelerations, projection,
+    guards).  Compiled **without numba's reference-counted memory management** (numba's
+    ``_nrt=False`` option): such a function may not allocate arrays, but passing the
+    ``Model``/``Data``/``Work`` tuples of arrays into it costs nothing.  With reference
+    counting, every call paid an atomic increment and decrement per array in those tuples:
+    measured on chain4, four rotational spring-dampers cost 700 ns with it and 9 ns without,
+    and one right-hand side 3 us (see ``benchmarks/README.md``).  Scratch space therefore
+    lives in :class:`~inversim.engine.types.Work`, preallocated.
+
+:func:`entry`
+    The functions Python calls, and the few that allocate (the stepping loop's stage
+    arrays, the eigen-decomposition of a rank-deficient solve).  Ordinary numba functions;
+    a kernel called from them is linked in and costs no reference counting.
+
+``inline=True`` asks numba to inline a kernel into its callers at the IR level (the kinds and
+the kinematics primitives: small, called from one dispatcher).
 
 numba keys each cache on its own source file: after editing a kernel, clear the caches
 (``make clean-cache``) so that the kernels calling it are rebuilt.
@@ -20,9 +29,22 @@ from __future__ import annotations
 
 from numba import njit
 
+KERNEL_OPTIONS = {"cache": True, "_nrt": False}
+
+
+def kernel(fn=None, *, inline: bool = False):
+    """Decorator: a cached numba kernel without reference counting (it must not allocate)."""
+    options = dict(KERNEL_OPTIONS)
+    if inline:
+        options["inline"] = "always"
+    if fn is None:
+        return njit(**options)
+    return njit(**options)(fn)
+
 
 def entry(fn):
-    """A cached kernel for calls from Python (the kernel itself when it already is one)."""
+    """A cached numba function with normal memory management (it may allocate), for calls
+    from Python; a function that already is compiled is returned as it is."""
     if hasattr(fn, "py_func"):
         return fn
     return njit(cache=True)(fn)

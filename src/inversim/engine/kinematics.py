@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .jit import kernel
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def rotate(theta, u, v):
     """Body-frame vector ``(u, v)`` expressed in ground: ``R(theta) (u, v)``."""
     c = math.cos(theta)
@@ -24,7 +24,7 @@ def rotate(theta, u, v):
     return c * u - s * v, s * u + c * v
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def point(q, qd, b, u, v):
     """Ground position, velocity and lever arm of the body point ``(u, v)`` of body ``b``.
 
@@ -39,7 +39,7 @@ def point(q, qd, b, u, v):
     return q[k] + rx, q[k + 1] + ry, qd[k] - w * ry, qd[k + 1] + w * rx, rx, ry, w
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def set_row(jac, rows_body, r, slot, b, cx, cy, ct):
     """Write the Jacobian coefficients of body ``b`` into row ``r``, slot 0 or 1."""
     rows_body[r, slot] = b

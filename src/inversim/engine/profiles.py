@@ -35,8 +35,9 @@ import math
 from dataclasses import dataclass
 from functools import cached_property
 
-import numba
 import numpy as np
+
+from .jit import kernel
 
 __all__ = [
     "Profile",
@@ -57,7 +58,7 @@ SMOOTH_RAMP = 3
 
 
 # ======================================================================= numba core
-@numba.njit(cache=True)
+@kernel
 def _find_interval(blob, base, n, t):
     """Largest j in [0, n-2] with blob[base + j] <= t (the times are increasing)."""
     lo = 0
@@ -71,7 +72,7 @@ def _find_interval(blob, base, n, t):
     return lo
 
 
-@numba.njit(cache=True)
+@kernel
 def _tabulated_eval(blob, t, cubic):
     n = int(blob[1])
     times = 2
@@ -121,7 +122,7 @@ def _tabulated_eval(blob, t, cubic):
     return value, d1, d2
 
 
-@numba.njit(cache=True)
+@kernel
 def profile_eval(blob, t):
     """Value and first and second time derivatives of the compiled profile at time ``t``.
 
@@ -158,7 +159,7 @@ def profile_eval(blob, t):
     return _tabulated_eval(blob, t, code == TABULATED_CUBIC)
 
 
-@numba.njit(cache=True)
+@kernel
 def _profile_eval_many(blob, times, out):
     for k in range(times.size):
         value, d1, d2 = profile_eval(blob, times[k])

@@ -9,13 +9,11 @@ round-off instead of letting them drift (the paper reports 0.3 mm of drift).
 
 from __future__ import annotations
 
-from numba import njit
-
 from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
-from .jit import entry
+from .jit import entry, kernel
 
 
-@njit(cache=True)
+@kernel
 def max_abs(x, m):
     v = 0.0
     for i in range(m):
@@ -25,9 +23,13 @@ def max_abs(x, m):
     return v
 
 
-@njit(cache=True)
+@kernel
 def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     """Project ``q`` then (if ``velocities``) ``qd`` in place.
+
+    The factor of ``S`` is reused across the Newton iterations and for the velocities while
+    the iterations keep converging fast (``S`` changes by the size of the correction, ~1e-10
+    relative after a step); it is rebuilt when they slow down or the rows are rank deficient.
 
     Returns ``(position_residual_before, position_residual_after, velocity_residual_before,
     iterations, converged)``.
@@ -43,17 +45,22 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     converged = True
     if m == 0:
         return 0.0, 0.0, 0.0, 0, True
+    factored = False
     while after > tol:
         if it >= max_iter:
             converged = False
             break
-        build_schur(model, work, m)
-        solve_schur(work, m, work.phi, work.rhs)
+        if not factored:
+            build_schur(model, work, m)
+        deficient = solve_schur(work, m, work.phi, work.rhs, factored)
+        factored = deficient == 0
         add_jac_transpose(work, m, work.rhs, neg_inv, q)
         it += 1
         previous = after
         m = assemble_rows(model, data, work, t, q, qd)
         after = max_abs(work.phi, m)
+        if after > 0.1 * previous:
+            factored = False  # slow: use the current Jacobian from now on
         if after > 0.5 * previous and after > 1e3 * tol:
             # no longer converging quadratically: the pose is singular or the step was bad
             if it >= 3:
@@ -61,18 +68,19 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
                 break
     if not velocities:
         return before, after, 0.0, it, converged
-    build_schur(model, work, m)
+    if not factored:
+        build_schur(model, work, m)
     jac_times(work, m, qd, work.rhs)
     for i in range(m):
         work.rhs[i] += work.phit[i]
     vel_before = max_abs(work.rhs, m)
     sol = work.lam  # borrowed as scratch; the next right-hand side overwrites it
-    solve_schur(work, m, work.rhs, sol)
+    solve_schur(work, m, work.rhs, sol, factored)
     add_jac_transpose(work, m, sol, neg_inv, qd)
     return before, after, vel_before, it, converged
 
 
-@njit(cache=True)
+@kernel
 def residuals(model, data, work, t, q, qd, out_pos, out_vel):
     """Position and velocity residual of every row of every active constraint.
 

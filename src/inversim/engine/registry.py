@@ -63,7 +63,7 @@ def build_dispatcher(
     ]
     for k, m in enumerate(modules):
         lines.append(f"import {m.__name__} as _k{k}")
-    lines += ["", "", "@njit(cache=True, inline=\"always\")", f"def dispatch(kind, {args}):"]
+    lines += ["", "", "@njit(cache=True, inline=\"always\", _nrt=False)", f"def dispatch(kind, {args}):"]
     for k, _m in enumerate(modules):
         kw = "if" if k == 0 else "elif"
         call = f"_k{k}.{function}({args})"

@@ -51,6 +51,7 @@ Work = namedtuple(
     [
         "rows_body", "jac", "fjac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
         "Q", "tmp_q", "energy", "rank", "scratch_q", "scratch_qd",
+        "perm", "tmp_rows", "tmp_rows2", "tmp_rows3", "first", "body_count", "body_rows",
     ],
 )
 
@@ -88,4 +89,13 @@ def make_work(model: Model) -> Work:
         rank=np.zeros(2, dtype=np.int64),  # rows, rank-deficiency count of the last solve
         scratch_q=np.zeros(nq),
         scratch_qd=np.zeros(nq),
+        # for the pivoted (rank-deficient) and non-symmetric solves
+        perm=np.zeros(m, dtype=np.int64),
+        tmp_rows=np.zeros(m),
+        tmp_rows2=np.zeros(m),
+        tmp_rows3=np.zeros(m),
+        # the sparsity of S: first column of each row's envelope, the rows acting on each body
+        first=np.zeros(m, dtype=np.int64),
+        body_count=np.zeros(max(int(model.n_bodies), 1), dtype=np.int64),
+        body_rows=np.zeros((max(int(model.n_bodies), 1), 2 * m), dtype=np.int64),
     )

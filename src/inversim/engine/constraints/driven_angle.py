@@ -8,8 +8,7 @@ Integer parameters ``(body_b, body_a, profile_offset, profile_size)``; no floats
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import set_row
 from ..profiles import profile_eval
 
@@ -17,7 +16,7 @@ NAME = "driven_angle"
 ROWS = 1
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     angle, rate, accel = profile_eval(blob[ci[c, 2]:ci[c, 2] + ci[c, 3]], t)

@@ -10,9 +10,8 @@ floats ``(u_b, v_b)``.
 
 from __future__ import annotations
 
-from numba import njit
-
 from ..curves import curve_eval
+from ..jit import kernel
 from ..kinematics import point, set_row
 from ..profiles import profile_eval
 
@@ -20,7 +19,7 @@ NAME = "driven_point"
 ROWS = 2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb = ci[c, 0]
     curve = blob[ci[c, 1]:ci[c, 1] + ci[c, 2]]

@@ -22,15 +22,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point, rotate, set_row
 
 NAME = "ellipse_line_contact"
 ROWS = 1
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def half_extent(psi, a, b):
     """``h, dh/dpsi, d2h/dpsi2`` of an ellipse's support along a direction at angle ``psi``."""
     cp, sp = math.cos(psi), math.sin(psi)
@@ -40,7 +39,7 @@ def half_extent(psi, a, b):
     return h, d1, d2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])

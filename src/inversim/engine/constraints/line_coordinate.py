@@ -11,15 +11,14 @@ Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, dx, dy, o
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point, rotate, set_row
 
 NAME = "line_coordinate"
 ROWS = 1
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body, jac, phi, gamma):
     """Shared by every kind that measures a point of B along a direction of A."""
     pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, ub, vb)
@@ -47,7 +46,7 @@ def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body,
     gamma[r] = -sigma * quad
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # the offset moves (state[c]) when a friction lock sticks again at a new place
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5],

@@ -16,16 +16,15 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from ..curves import curve_closest, curve_eval
+from ..jit import kernel
 from ..kinematics import point, set_row
 
 NAME = "point_on_curve"
 ROWS = 1
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     curve = blob[ci[c, 2]:ci[c, 2] + ci[c, 3]]

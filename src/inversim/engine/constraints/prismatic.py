@@ -10,8 +10,7 @@ with ``axis`` the unit direction of the line in body A's frame.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from .line_coordinate import line_row
 from .relative_angle import angle_row
 
@@ -19,7 +18,7 @@ NAME = "prismatic"
 ROWS = 2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # normal of the axis in A's frame
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], -cf[c, 5], cf[c, 4], 0.0, 1.0,

@@ -10,15 +10,14 @@ Integer parameters ``(body_b, body_a)``; floats ``(angle, sigma)``.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import set_row
 
 NAME = "relative_angle"
 ROWS = 1
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
     ta = q[3 * ba + 2] if ba >= 0 else 0.0
@@ -28,7 +27,7 @@ def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
     gamma[r] = 0.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     angle_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], q, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

@@ -9,15 +9,14 @@ points in their body frames (for ground, ground coordinates).
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point, set_row
 
 NAME = "revolute"
 ROWS = 2
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])

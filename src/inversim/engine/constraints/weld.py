@@ -6,8 +6,7 @@ multipliers are the reaction force on B in ground axes and the reaction torque o
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from . import revolute
 from .relative_angle import angle_row
 
@@ -15,7 +14,7 @@ NAME = "weld"
 ROWS = 3
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
     revolute.evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma)
     angle_row(ci[c, 0], ci[c, 1], cf[c, 4], 1.0, q, r + 2, rows_body, jac, phi, gamma)

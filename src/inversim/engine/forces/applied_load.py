@@ -10,15 +10,14 @@ frame)`` (size 0 = component absent); floats ``(u, v)``.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point, rotate
 from ..profiles import profile_eval
 
 NAME = "applied_load"
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     b = fi[f, 0]
     if b < 0:

@@ -11,14 +11,13 @@ stiffness, damping, free_length)``.
 
 from __future__ import annotations
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point, rotate
 
 NAME = "line_spring_damper"
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 6], ff[f, 7], ff[f, 8]

@@ -9,12 +9,12 @@ Integer parameters ``(body_b, body_a)``; floats ``(stiffness, damping, neutral_a
 
 from __future__ import annotations
 
-from numba import njit
+from ..jit import kernel
 
 NAME = "rotational_spring_damper"
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, neutral = ff[f, 0], ff[f, 1], ff[f, 2]

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ..jit import kernel
 from ..kinematics import point
 
 NAME = "spring_damper"
 
 
-@njit(cache=True, inline="always")
+@kernel(inline=True)
 def evaluate(f, fi, ff, blob, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 4], ff[f, 5], ff[f, 6]
