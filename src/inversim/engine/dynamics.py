@@ -187,11 +187,13 @@ def build_schur(model, work, m):
 
 @kernel(inline=True)
 def factor(work, m):
-    """Cholesky factor ``L`` of ``S`` within its envelope.  Returns 0, or 1 at the first pivot
+    """Cholesky factor ``L`` of ``S`` within its envelope, and the reciprocals of its
+    diagonal in ``work.inv_diag`` (divisions are slow).  Returns 0, or 1 at the first pivot
     that vanishes relative to its diagonal (the rows are dependent: rank loss)."""
     S = work.S
     L = work.L
     first = work.first
+    inv_diag = work.inv_diag
     for j in range(m):
         fj = first[j]
         d = S[j, j]
@@ -201,6 +203,8 @@ def factor(work, m):
             return 1
         d = np.sqrt(d)
         L[j, j] = d
+        r = 1.0 / d
+        inv_diag[j] = r
         for i in range(j + 1, m):
             fi = first[i]
             if fi > j:
@@ -209,7 +213,7 @@ def factor(work, m):
             s = S[i, j]
             for k in range(max(fi, fj), j):
                 s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
+            L[i, j] = s * r
     return 0
 
 
@@ -218,16 +222,17 @@ def solve_factored(work, m, b, x):
     """Solve ``S x = b`` with the Cholesky factor (full rank)."""
     L = work.L
     first = work.first
+    inv_diag = work.inv_diag
     for i in range(m):
         s = b[i]
         for k in range(first[i], i):
             s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s * inv_diag[i]
     for i in range(m - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, m):
             s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+        x[i] = s * inv_diag[i]
 
 
 @kernel

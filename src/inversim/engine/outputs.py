@@ -16,7 +16,7 @@ from .dynamics import (
     solve_schur,
 )
 from .jit import entry
-from .projection import project, residuals
+from .projection import project, residuals_of_rows
 
 
 @entry
@@ -56,8 +56,8 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         if do_project:
             before, _, _, _, _ = project(model, data, work, t, q, qd, proj_tol, 8)
             drift_out[p] = before
-        residuals(model, data, work, t, q, qd, pos_res[p], vel_res[p])
         m = accelerations(model, data, work, t, q, qd, qdd_out[p])
+        residuals_of_rows(model, data, work, m, qd, pos_res[p], vel_res[p])
         # expand the compact multipliers into the full row numbering
         for i in range(lam_out.shape[1]):
             lam_out[p, i] = 0.0
@@ -91,7 +91,6 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         energy_out[p, 3] = work.energy[1]
         energy_out[p, 4] = work.energy[2]
         energy_out[p, 5] = drive
-        _ = m
 
 
 @entry

@@ -81,13 +81,13 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
 
 
 @kernel
-def residuals(model, data, work, t, q, qd, out_pos, out_vel):
-    """Position and velocity residual of every row of every active constraint.
+def residuals_of_rows(model, data, work, m, qd, out_pos, out_vel):
+    """Position and velocity residual of every row of every active constraint, from the
+    ``m`` rows already assembled in ``work`` at this state (e.g. by the accelerations).
 
     Writes into ``out_pos``/``out_vel`` indexed by the model's full row numbering (inactive
-    constraints give 0) and returns the compact row count.
+    constraints give 0); overwrites ``work.rhs``.
     """
-    m = assemble_rows(model, data, work, t, q, qd)
     jac_times(work, m, qd, work.rhs)
     for i in range(out_pos.shape[0]):
         out_pos[i] = 0.0
@@ -102,7 +102,6 @@ def residuals(model, data, work, t, q, qd, out_pos, out_vel):
                 out_vel[r_full + k] = work.rhs[r + k] + work.phit[r + k]
             r += n
         r_full += n
-    return m
 
 
 # cached entry points for calls from Python (see inversim.engine.jit)

@@ -51,7 +51,7 @@ Work = namedtuple(
     [
         "rows_body", "jac", "fjac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
         "Q", "tmp_q", "energy", "rank", "scratch_q", "scratch_qd",
-        "perm", "tmp_rows", "tmp_rows2", "tmp_rows3", "first", "body_count", "body_rows",
+        "perm", "tmp_rows", "tmp_rows2", "tmp_rows3", "first", "inv_diag", "body_count", "body_rows",
     ],
 )
 
@@ -96,6 +96,7 @@ def make_work(model: Model) -> Work:
         tmp_rows3=np.zeros(m),
         # the sparsity of S: first column of each row's envelope, the rows acting on each body
         first=np.zeros(m, dtype=np.int64),
+        inv_diag=np.zeros(m),  # reciprocals of the Cholesky factor's diagonal
         body_count=np.zeros(max(int(model.n_bodies), 1), dtype=np.int64),
         body_rows=np.zeros((max(int(model.n_bodies), 1), 2 * m), dtype=np.int64),
     )
