@@ -38,7 +38,7 @@ def needs_multipliers(model, data, g):
         and data.active[model.guard_index[g]] == 1
 
 
-@kernel
+@kernel(inline=True)
 def guard_value(model, data, work, g, t, q, qd, m, fresh=False):
     """Guard ``g`` at ``(t, q, qd)``; where it :func:`needs_multipliers`, those of the ``m``
     active rows at this state must be in ``work.lam``.  ``fresh``: the last right-hand side
