@@ -27,6 +27,7 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/chain4.py --json
 	$(BIN)/python benchmarks/inversion.py --json
+	$(BIN)/python benchmarks/kernels.py --json
 	$(BIN)/python benchmarks/sweep.py --json
 
 clean-cache:  # numba caches kernels per source file: clear after editing engine code

@@ -45,3 +45,24 @@ def test_chain4_quick_json():
     fresh = out["fresh_process_s"]
     assert TIME_KEYS <= fresh.keys() and fresh["runs"] >= 1
     assert {"cheapest_1e-6_s", "tight_1e-10_s", "fresh_process_s", "met"} <= out["targets"].keys()
+
+
+def test_kernels_quick_json():
+    proc = subprocess.run(
+        [sys.executable, str(BENCHMARKS / "kernels.py"), "--quick", "--json"],
+        capture_output=True, text=True, timeout=600, cwd=BENCHMARKS.parent,
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["benchmark"] == "kernels" and out["machine"]["summary"]
+    assert set(out["models"]) == {"chain4", "inverter"}
+    for name, entry in out["models"].items():
+        keys = {"accelerations_s", "project_s"}
+        if entry["guards"]:
+            keys |= {"guards_fresh_s", "guards_computing_multipliers_s"}
+        assert keys <= entry.keys(), name
+        for key in keys:
+            assert TIME_KEYS <= entry[key].keys() and entry[key]["runs"] == 3
+        assert entry["active_rows"] > 0
+        # a state ~1e-9 off the constraints: the projection converges in one or two steps
+        assert 1 <= entry["project_iterations_per_call"] <= 2
