@@ -128,8 +128,10 @@ def jac_times(work, m, x, out):
 
 
 @kernel(inline=True)
-def add_jac_transpose(work, m, lam, scale, out):
-    """``out += scale * M^-1 Phi_q^T lam`` if ``scale`` is the inverse mass, else plain."""
+def add_transpose(work, coef, m, lam, scale, out):
+    """``out += scale * C^T lam`` for compact rows ``coef`` on ``work.rows_body``: the
+    Jacobian (``work.jac``) or the force directions (``work.fjac``); with ``scale`` the inverse
+    mass this is ``M^-1 C^T lam``."""
     for i in range(m):
         li = lam[i]
         if li == 0.0:
@@ -138,9 +140,9 @@ def add_jac_transpose(work, m, lam, scale, out):
             b = work.rows_body[i, slot]
             if b >= 0:
                 o = 3 * slot
-                out[3 * b] += scale[3 * b] * work.jac[i, o] * li
-                out[3 * b + 1] += scale[3 * b + 1] * work.jac[i, o + 1] * li
-                out[3 * b + 2] += scale[3 * b + 2] * work.jac[i, o + 2] * li
+                out[3 * b] += scale[3 * b] * coef[i, o] * li
+                out[3 * b + 1] += scale[3 * b + 1] * coef[i, o + 1] * li
+                out[3 * b + 2] += scale[3 * b + 2] * coef[i, o + 2] * li
 
 
 @kernel(inline=True)
@@ -462,22 +464,6 @@ def solve_general(work, m, b, x):
 
 
 @kernel
-def add_force_transpose(work, m, lam, scale, out):
-    """``out += scale * F^T lam`` with the force directions ``fjac``."""
-    for i in range(m):
-        li = lam[i]
-        if li == 0.0:
-            continue
-        for slot in range(2):
-            b = work.rows_body[i, slot]
-            if b >= 0:
-                o = 3 * slot
-                out[3 * b] += scale[3 * b] * work.fjac[i, o] * li
-                out[3 * b + 1] += scale[3 * b + 1] * work.fjac[i, o + 1] * li
-                out[3 * b + 2] += scale[3 * b + 2] * work.fjac[i, o + 2] * li
-
-
-@kernel
 def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
 
@@ -502,7 +488,7 @@ def accelerations(model, data, work, t, q, qd, qdd):
         work.rhs[i] = work.gamma[i] - work.rhs[i]
     build_schur(model, work, m)
     work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
-    add_jac_transpose(work, m, work.lam, inv, qdd)
+    add_transpose(work, work.jac, m, work.lam, inv, qdd)
     return m
 
 
@@ -515,7 +501,7 @@ def _accelerations_with_friction(model, data, work, t, q, qd, qdd, m):
         work.rhs[i] = work.gamma[i] - work.rhs[i]
     build_general(model, work, m)
     work.rank[1] = m - solve_general(work, m, work.rhs, work.lam)
-    add_force_transpose(work, m, work.lam, model.inv_mass, qdd)
+    add_transpose(work, work.fjac, m, work.lam, model.inv_mass, qdd)
     # power dissipated by sliding friction: -(s mu f_n) v_t >= 0
     for i in range(m):
         c = work.row_con[i]

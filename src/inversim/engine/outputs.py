@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from .dynamics import (
     accelerations,
-    add_jac_transpose,
+    add_transpose,
     assemble_rows,
     build_schur,
     jac_times,
@@ -108,5 +108,5 @@ def impact(model, data, work, t, q, qd, new_rows_mask, restitution_target):
         target = -restitution_target[c] * v if new_rows_mask[c] == 1 else 0.0
         work.rhs[i] = target - v
     solve_schur(work, m, work.rhs, work.lam)
-    add_jac_transpose(work, m, work.lam, model.inv_mass, qd)
+    add_transpose(work, work.jac, m, work.lam, model.inv_mass, qd)
     return m

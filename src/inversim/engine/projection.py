@@ -9,7 +9,7 @@ round-off instead of letting them drift (the paper reports 0.3 mm of drift).
 
 from __future__ import annotations
 
-from .dynamics import add_jac_transpose, assemble_rows, build_schur, jac_times, solve_schur
+from .dynamics import add_transpose, assemble_rows, build_schur, jac_times, solve_schur
 from .jit import entry, kernel
 
 
@@ -54,7 +54,7 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
             build_schur(model, work, m)
         deficient = solve_schur(work, m, work.phi, work.rhs, factored)
         factored = deficient == 0
-        add_jac_transpose(work, m, work.rhs, neg_inv, q)
+        add_transpose(work, work.jac, m, work.rhs, neg_inv, q)
         it += 1
         previous = after
         m = assemble_rows(model, data, work, t, q, qd)
@@ -76,7 +76,7 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     vel_before = max_abs(work.rhs, m)
     sol = work.lam  # borrowed as scratch; the next right-hand side overwrites it
     solve_schur(work, m, work.rhs, sol, factored)
-    add_jac_transpose(work, m, sol, neg_inv, qd)
+    add_transpose(work, work.jac, m, sol, neg_inv, qd)
     return before, after, vel_before, it, converged
 
 
