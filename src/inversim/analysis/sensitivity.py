@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from inversim.analysis.evaluator import Evaluator, check_parameter
+from inversim.analysis.evaluator import Evaluator, check_parameter, finite_number
 from inversim.analysis.sweep import ListSpec, SweepResult, run_sweep
 
 __all__ = ["FailedRunsError", "default_bounds", "local_sensitivity", "morris", "sobol"]
@@ -55,16 +55,6 @@ __all__ = ["FailedRunsError", "default_bounds", "local_sensitivity", "morris", "
 
 class FailedRunsError(RuntimeError):
     """Runs of a global sensitivity sample failed and ``on_failure="raise"`` was asked for."""
-
-
-def _finite_float(x: Any, what: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: {x!r} is not a number") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{what}: {x!r} is not finite")
-    return v
 
 
 def _parameters(evaluator: Evaluator, parameters: Sequence[str]) -> list[str]:
@@ -111,7 +101,7 @@ def _steps(
     steps, notes = {}, {}
     for p in params:
         r = rel_step.get(p, 1e-2) if isinstance(rel_step, Mapping) else rel_step
-        r = _finite_float(r, f"rel_step of {p}")
+        r = finite_number(r, f"rel_step of {p}")
         if not 0 < r < 1:
             raise ValueError(f"rel_step of {p} must be in (0, 1), got {r}")
         a = abs_step.get(p) if isinstance(abs_step, Mapping) else abs_step
@@ -125,7 +115,7 @@ def _steps(
                     f"h = {h:g} (rel_step x 1 SI unit; pass abs_step to choose it)"
                 )
             else:
-                h = _finite_float(a, f"abs_step of {p}")
+                h = finite_number(a, f"abs_step of {p}")
                 if not h > 0:
                     raise ValueError(f"abs_step of {p} must be > 0, got {h}")
                 notes[p] = (
@@ -206,10 +196,10 @@ def local_sensitivity(
     """
     params = _parameters(evaluator, parameters)
     base = {
-        check_parameter(evaluator, k): _finite_float(v, f"{k} (base)")
+        check_parameter(evaluator, k): finite_number(v, f"{k} (base)")
         for k, v in dict(base or {}).items()
     }
-    conv_tol = _finite_float(conv_tol, "conv_tol")
+    conv_tol = finite_number(conv_tol, "conv_tol")
     p0 = {p: base[p] if p in base else float(evaluator.default(p)) for p in params}
     steps, zero_notes = _steps(params, p0, rel_step, abs_step)
 
@@ -455,7 +445,7 @@ def _problem(evaluator: Evaluator, bounds: Mapping[str, tuple[float, float]]) ->
             lo, hi = lohi
         except (TypeError, ValueError):
             raise ValueError(f"{name}: bounds must be a (lo, hi) pair, got {lohi!r}") from None
-        lo, hi = _finite_float(lo, f"{name} lower bound"), _finite_float(hi, f"{name} upper bound")
+        lo, hi = finite_number(lo, f"{name} lower bound"), finite_number(hi, f"{name} upper bound")
         if not lo < hi:
             raise ValueError(f"{name}: empty range, lower bound {lo} must be < upper bound {hi}")
         names.append(name)
@@ -876,7 +866,7 @@ def default_bounds(
         If a parameter's base value is 0 (give its range explicitly).
     """
     base = dict(base or {})
-    rel = _finite_float(rel, "rel")
+    rel = finite_number(rel, "rel")
     if not 0 < rel < 1:
         raise ValueError(f"rel must be in (0, 1), got {rel}")
     out = {}

@@ -67,6 +67,7 @@ from inversim.analysis.evaluator import (
     check_parameter,
     evaluator_fingerprint,
     evaluator_units,
+    finite_number,
 )
 from inversim.analysis.execution import auto_chunk_size, resolve_workers, run_chunks
 from inversim.units import parse_quantity
@@ -98,16 +99,6 @@ _RESERVED = ("run_id", "error", "ok")
 # distributions
 
 
-def _finite(x: Any, what: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what}: {x!r} is not a number") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{what}: {x!r} is not finite")
-    return v
-
-
 class Distribution:
     """Base class of the sampling distributions: an inverse CDF on [0, 1] with truncation."""
 
@@ -120,9 +111,9 @@ class Distribution:
     def _check_truncation(self) -> None:
         lo, hi = self.lower, self.upper
         if lo is not None:
-            _finite(lo, f"{type(self).__name__} lower bound")
+            finite_number(lo, f"{type(self).__name__} lower bound")
         if hi is not None:
-            _finite(hi, f"{type(self).__name__} upper bound")
+            finite_number(hi, f"{type(self).__name__} upper bound")
         if lo is not None and hi is not None and not lo < hi:
             raise ValueError(f"{type(self).__name__}: truncation lower {lo} must be < upper {hi}")
         a, b = self._cdf_bounds()
@@ -174,8 +165,8 @@ class Uniform(Distribution):
     hi: float
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "lo", _finite(self.lo, "uniform lo"))
-        object.__setattr__(self, "hi", _finite(self.hi, "uniform hi"))
+        object.__setattr__(self, "lo", finite_number(self.lo, "uniform lo"))
+        object.__setattr__(self, "hi", finite_number(self.hi, "uniform hi"))
         if not self.lo < self.hi:
             raise ValueError(f"uniform({self.lo}, {self.hi}): lo must be < hi (empty range)")
 
@@ -194,8 +185,8 @@ class Normal(Distribution):
     upper: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mean", _finite(self.mean, "normal mean"))
-        object.__setattr__(self, "sd", _finite(self.sd, "normal sd"))
+        object.__setattr__(self, "mean", finite_number(self.mean, "normal mean"))
+        object.__setattr__(self, "sd", finite_number(self.sd, "normal sd"))
         if not self.sd > 0:
             raise ValueError(f"normal({self.mean}, {self.sd}): sd must be > 0")
         self._check_truncation()
@@ -221,8 +212,8 @@ class LogNormal(Distribution):
     upper: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "median", _finite(self.median, "lognormal median"))
-        object.__setattr__(self, "cv", _finite(self.cv, "lognormal cv"))
+        object.__setattr__(self, "median", finite_number(self.median, "lognormal median"))
+        object.__setattr__(self, "cv", finite_number(self.cv, "lognormal cv"))
         if not self.median > 0:
             raise ValueError(f"lognormal({self.median}, {self.cv}): median must be > 0")
         if not self.cv > 0:
@@ -244,8 +235,8 @@ class LogNormal(Distribution):
         cls, mean: float, sd: float, lower: float | None = None, upper: float | None = None
     ) -> LogNormal:
         """The log-normal distribution with the given mean and standard deviation."""
-        mean = _finite(mean, "lognormal mean")
-        sd = _finite(sd, "lognormal sd")
+        mean = finite_number(mean, "lognormal mean")
+        sd = finite_number(sd, "lognormal sd")
         if not (mean > 0 and sd > 0):
             raise ValueError(f"lognormal(mean={mean}, sd={sd}): mean and sd must be > 0")
         cv = sd / mean
@@ -391,7 +382,7 @@ class ListSpec(SweepSpec):
                 raise ValueError(f"ListSpec row {i}: expected a dict of overrides, got {row!r}")
             clean = {}
             for k, v in row.items():
-                clean[str(k)] = _finite(v, f"{k} (row {i})")
+                clean[str(k)] = finite_number(v, f"{k} (row {i})")
                 names.setdefault(str(k))
             self._rows.append(clean)
         self.names = list(names)
@@ -1268,7 +1259,7 @@ def _check_overrides(
         name = check_parameter(evaluator, given)
         if name in out:
             raise ValueError(f"{name}: given more than once ({what})")
-        out[name] = _finite(value, f"{given} ({what})")
+        out[name] = finite_number(value, f"{given} ({what})")
     return out
 
 
