@@ -228,3 +228,9 @@ def test_fixed_step_methods_converge(method, kw):
     result = simulate(chain4.build(), 2.0, method=method, t_eval=[2.0], **kw)
     assert result.status == "success"
     assert np.linalg.norm(chain4.tip(result)[-1] - ref["tip_final"]) < 1e-6
+    # a fixed step projects its end first, so that one right-hand side there serves as the
+    # end derivative and as the next step's first stage: RK4 needs 4 per step, DOPRI5 7
+    # (one to start)
+    stages = {"rk4": 4, "dopri5": 7}[method]
+    counters = result.counters
+    assert counters["rhs_evaluations"] == stages * counters["steps"] + 1

@@ -198,6 +198,38 @@ def test_bouncing_ball_restitution():
     assert abs(lost[0] - 0.5 * 0.1 * v1**2 * (1 - e**2)) < 1e-9
 
 
+def test_bouncing_ball_comes_to_rest_instead_of_zeno():
+    # e < 1 under gravity: infinitely many bounces before t_inf = t1 + 2 e v1 / (g (1 - e));
+    # the impact whose rebound would be slower than rest_velocity is plastic instead
+    height, e, mass, rest = 0.3, 0.6, 0.1, 1e-3
+    s = System()
+    ball = s.add_body("ball", mass, 1e-5, (0.0, height))
+    s.add_point_on_curve("floor", ball, (0.0, 0.0), Line((-1.0, 0.0), (1.0, 0.0)),
+                         unilateral=True, initially_active=False, restitution=e,
+                         max_distance=1.0)
+    t1 = math.sqrt(2 * height / G)
+    v1 = G * t1
+    t_inf = t1 + 2 * e * v1 / (G * (1 - e))
+    result = simulate(s, t_inf + 0.3, rtol=1e-12, atol=1e-14, rest_velocity=rest)
+    assert result.status == "success", result.message
+    closed = [ev for ev in result.events if ev.kind == "closed"]
+    # impact k (k = 0, 1, ...) approaches at v1 e^k; the first with e v1 e^k < rest rests
+    n = next(k for k in range(200) if e * v1 * e**k < rest) + 1
+    assert len(closed) == n
+    expected = t1 + sum(2 * v1 * e**j / G for j in range(1, n))
+    assert abs(closed[-1].time - expected) < 1e-8
+    assert "resting" in closed[-1].detail and "resting" not in closed[-2].detail
+    assert abs(closed[-1].detail["approach_velocity"] + v1 * e ** (n - 1)) < 1e-6
+    after = result.t > closed[-1].time + 1e-6
+    assert np.abs(result.coordinate("ball.y")[after]).max() < 1e-12
+    assert np.allclose(result.multiplier("floor")[after, 0], mass * G, rtol=1e-9)
+    eb = result.energy_balance()
+    assert abs(eb["impact_loss"].iloc[-1] - mass * G * height) < 1e-9
+    assert np.abs(eb["error"]).max() < 1e-9
+    with pytest.raises(SimulationError, match="rest_velocity = -1"):
+        simulate(s, 0.1, rest_velocity=-1.0)
+
+
 # ---------------------------------------------------------------- loads, paths
 def test_tabulated_applied_force_on_free_body():
     s = System(gravity=(0.0, 0.0))

@@ -59,6 +59,7 @@ def applied_forces(model, data, work, t, q, qd):
 @kernel
 def assemble_rows(model, data, work, t, q, qd):
     """Evaluate every active constraint into the compact rows of ``work``; return the count."""
+    work.rank[2] = 0  # work.L no longer factors these rows
     r = 0
     ck = model.con_kind
     cr = model.con_rows
@@ -468,7 +469,8 @@ def accelerations(model, data, work, t, q, qd, qdd):
     """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
 
     Also leaves the energies of the force elements in ``work.energy``, the active rows in
-    ``work`` and the rank deficiency of the solve in ``work.rank[1]``.
+    ``work``, the rank deficiency of the solve in ``work.rank[1]`` and, in ``work.rank[2]``,
+    1 if ``work.L`` is the Cholesky factor of these rows (full rank, no sliding friction).
     """
     applied_forces(model, data, work, t, q, qd)
     m = assemble_rows(model, data, work, t, q, qd)
@@ -488,6 +490,8 @@ def accelerations(model, data, work, t, q, qd, qdd):
         work.rhs[i] = work.gamma[i] - work.rhs[i]
     build_schur(model, work, m)
     work.rank[1] = solve_schur(work, m, work.rhs, work.lam)
+    if work.rank[1] == 0:
+        work.rank[2] = 1  # the projection of this state may reuse the factor
     add_transpose(work, work.jac, m, work.lam, inv, qdd)
     return m
 

@@ -129,5 +129,21 @@ def crossed(direction, before, after):
     return falling or rising
 
 
+@entry
+def first_shut_gap(model, data, work, t, q, qd, start, threshold):
+    """The first inactive unilateral constraint ``c >= start`` whose gap is shut
+    (``Phi < threshold``, ``threshold < 0``), or -1.  Followers are skipped: they only close
+    through their own event.  One call from Python instead of one per constraint (a call
+    from Python costs ~15 us, the gap itself ~0.1 us)."""
+    scratch = work.phi.shape[0] - 1
+    for c in range(start, model.con_kind.shape[0]):
+        if model.con_unilateral[c] == 0 or data.active[c] == 1 or model.con_follows[c] >= 0:
+            continue
+        evaluate_constraint(model, data, work, c, t, q, qd, scratch)
+        if work.phi[scratch] < threshold:
+            return c
+    return -1
+
+
 # cached entry points for calls from Python (see inversim.engine.jit)
 guard_values_entry = entry(guard_values)

@@ -48,6 +48,22 @@ def rhs(model, data, work, t, y, ydot):
     return m
 
 
+@kernel(inline=True)
+def _project_step(model, data, work, t, y, tol, max_iter, counters, stats, rows_ready):
+    """Project the state ``y`` of an accepted step; count the iterations, keep the largest
+    residuals found before projection in ``stats``; False if it did not converge.
+    ``rows_ready``: the last right-hand side was at exactly ``(t, y)``."""
+    nq = model.mass.shape[0]
+    before, _, vel_before, iterations, converged = project(
+        model, data, work, t, y[:nq], y[nq:2 * nq], tol, max_iter, True, rows_ready)
+    counters[3] += iterations
+    if before > stats[0]:
+        stats[0] = before
+    if vel_before > stats[1]:
+        stats[1] = vel_before
+    return converged
+
+
 @kernel
 def dense(y0, y1, f0, f1, K, p, h, theta, out):
     """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
@@ -238,21 +254,35 @@ def integrate(
                 return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
             factor = 1.0
         t_new = t_end if last else t + h
-        # derivative at the end of the step (FSAL if the last stage is at c = 1 with b = a)
-        if adaptive and c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
-            for i in range(n):
-                f1[i] = K[ns - 1, i]
+        if adaptive:
+            # derivative at the end of the step (FSAL if the last stage is at c = 1 with b = a)
+            if c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
+                for i in range(n):
+                    f1[i] = K[ns - 1, i]
+            else:
+                rhs(model, data, work, t_new, y_new, f1)
+                counters[2] += 1
         else:
+            # a fixed step drifts off the constraints by far more than round-off (no error
+            # control): project its end first, so that one right-hand side there is both the
+            # end derivative (dense output, guards) and the next step's first stage
+            if not _project_step(model, data, work, t_new, y_new, proj_tol, proj_iter,
+                                 counters, stats, False):
+                for i in range(n):
+                    y[i] = y_new[i]
+                return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos
             rhs(model, data, work, t_new, y_new, f1)
             counters[2] += 1
         # events on the unprojected continuous extension
         event_g = -1
         theta_event = 2.0
+        rows_ready = adaptive  # work holds the rows of the right-hand side at (t_new, y_new)
         if ng > 0:
             # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
             guard_values(model, data, work, t_new, y_new, g_new, True)
             for g in range(ng):
                 if crossed(model.guard_direction[g], g_prev[g], g_new[g]):
+                    rows_ready = False  # root finding evaluates other states
                     tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
                                     y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp)
                     if t + tl * h <= ignore_before:
@@ -283,26 +313,17 @@ def integrate(
             dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
             out_y[eval_pos, :] = ytmp
             eval_pos += 1
-        # accept, then project onto the constraints
+        # accept, then (adaptive: the fixed step's end is projected already) project onto
+        # the constraints
         for i in range(n):
             y[i] = y_new[i]
-        pb, pa, vb, its, ok = project(model, data, work, t_new, y[:nq], y[nq:2 * nq],
-                                      proj_tol, proj_iter)
-        counters[3] += its
-        if pb > stats[0]:
-            stats[0] = pb
-        if vb > stats[1]:
-            stats[1] = vb
-        if not ok:
-            t = t_new
-            return STATUS_PROJECTION_FAILED, t, h, -1, eval_pos, rec_pos
+        if adaptive and not _project_step(model, data, work, t_new, y, proj_tol, proj_iter,
+                                          counters, stats, rows_ready):
+            return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos
         t = t_new
         counters[0] += 1
         for i in range(n):
             f0[i] = f1[i]
-        if not adaptive:
-            rhs(model, data, work, t, y, f0)  # fresh derivative at the projected state
-            counters[2] += 1
         # the guards at the projected state are those before projection (it moves the state
         # by the residual, ~1e-10, far below any guard's scale), as the derivative f0 is
         for g in range(ng):

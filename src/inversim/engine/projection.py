@@ -24,12 +24,15 @@ def max_abs(x, m):
 
 
 @kernel
-def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
+def project(model, data, work, t, q, qd, tol, max_iter, velocities=True, rows_ready=False):
     """Project ``q`` then (if ``velocities``) ``qd`` in place.
 
     The factor of ``S`` is reused across the Newton iterations and for the velocities while
     the iterations keep converging fast (``S`` changes by the size of the correction, ~1e-10
     relative after a step); it is rebuilt when they slow down or the rows are rank deficient.
+    ``rows_ready`` says that the last accelerations were evaluated at exactly this state
+    (the last stage of a step): their rows, and their factor if ``work.rank[2]`` says it is
+    one, serve the first iteration instead of being assembled and factored again.
 
     Returns ``(position_residual_before, position_residual_after, velocity_residual_before,
     iterations, converged)``.
@@ -38,14 +41,19 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True):
     neg_inv = work.scratch_q
     for k in range(nq):
         neg_inv[k] = -model.inv_mass[k]
-    m = assemble_rows(model, data, work, t, q, qd)
+    factored = False
+    if rows_ready:
+        m = work.rank[0]
+        factored = work.rank[2] == 1
+    else:
+        m = assemble_rows(model, data, work, t, q, qd)
+    work.rank[2] = 0  # work.L will hold the projection's factor
     before = max_abs(work.phi, m)
     after = before
     it = 0
     converged = True
     if m == 0:
         return 0.0, 0.0, 0.0, 0, True
-    factored = False
     while after > tol:
         if it >= max_iter:
             converged = False

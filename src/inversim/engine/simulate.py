@@ -16,6 +16,7 @@ from .assembly import assemble as assemble_state
 from .dynamics import accelerations_entry as accelerations
 from .dynamics import evaluate_constraint_entry as evaluate_constraint
 from .dynamics import row_velocity_entry as row_velocity
+from .events import first_shut_gap
 from .events import guard_values_entry as guard_values
 from .integrate import (
     N_EXTRA,
@@ -72,6 +73,7 @@ def simulate(
     assemble: bool = True,
     fixed=(),
     projection_tolerance: float = 1e-13,
+    rest_velocity: float = 1e-3,
     q0=None,
     qd0=None,
     data=None,
@@ -95,6 +97,11 @@ def simulate(
         :func:`~inversim.engine.assembly.assemble`, ``fixed`` is passed to it).
     projection_tolerance : float
         Position residual (m, rad) the projection after each step iterates down to.
+    rest_velocity : float
+        m/s or rad/s along the constraint's row.  An impact whose rebound (restitution
+        times approach velocity) would be slower than this is plastic: the constraint stays
+        closed, as a resting contact.  Without it a restitution > 0 under a steady load gives
+        an infinite sequence of ever smaller bounces in finite time (Zeno), and the run stops.
     q0, qd0, data
         Initial coordinates, velocities and mode flags instead of the system's.
 
@@ -127,6 +134,9 @@ def simulate(
         raise SimulationError(f"step = {step!r} s; a positive step is required")
     if not tab.adaptive and step is None:
         raise SimulationError(f"method {method!r} is fixed-step: give step (s)")
+    if not (rest_velocity >= 0 and math.isfinite(rest_velocity)):
+        raise SimulationError(f"rest_velocity = {rest_velocity!r}; a finite value >= 0 (m/s "
+                              "or rad/s) is required")
     for name, v in (("rtol", rtol), ("atol", atol)):
         if not (v > 0 and math.isfinite(v)):
             raise SimulationError(f"{name} = {v!r}; a positive tolerance is required")
@@ -169,7 +179,8 @@ def simulate(
     events: list[Event] = []
     impact_losses: list[list] = []  # [time, energy lost, first output after, drive work]
     scale = _force_scale(compiled)
-    driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance)
+    driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance,
+                     rest_velocity)
 
     t = t_start
     driver.settle(t, y, first=True)
@@ -266,7 +277,7 @@ def simulate(
 class _Driver:
     """Mode changes and resets between integration calls."""
 
-    def __init__(self, compiled, data, work, events, impact_losses, scale, tol):
+    def __init__(self, compiled, data, work, events, impact_losses, scale, tol, rest_velocity):
         self.c = compiled
         self.model = compiled.model
         self.data = data
@@ -275,6 +286,7 @@ class _Driver:
         self.impact_losses = impact_losses
         self.lam_tol = 1e-10 * scale
         self.tol = tol
+        self.rest_velocity = rest_velocity
         self.nq = compiled.n_coordinates
 
     def kinetic(self, y) -> float:
@@ -298,29 +310,40 @@ class _Driver:
                                          {"why": f"follows {name}"}))
 
     def close(self, c: int, t: float, y) -> None:
-        """Activate constraint ``c`` with an impact (Newton's law, its restitution)."""
+        """Activate constraint ``c`` with an impact (Newton's law, its restitution; plastic if
+        the rebound would be slower than ``rest_velocity``)."""
         d, nq = self.data, self.nq
         d.active[c] = 1
         t_before = self.kinetic(y)
         mask = np.zeros(self.model.con_kind.shape[0], dtype=np.int64)
         mask[c] = 1
         self.project(t, y, velocities=False)  # the impact law sets the velocities
-        m = impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask,
-                   self.model.con_restitution)
+        e = float(self.model.con_restitution[c])
+        approach = self.row_rate(c, t, y)  # the gap's rate, < 0 closing
+        restitution = self.model.con_restitution
+        resting = e > 0.0 and e * abs(approach) < self.rest_velocity
+        if resting:
+            restitution = restitution.copy()
+            restitution[c] = 0.0
+            e = 0.0
+        m = impact(self.model, d, self.work, t, y[:nq], y[nq:2 * nq], mask, restitution)
         # impulses on driven (rheonomic) rows do work: -Lambda . Phi_t
         drive_work = -float(np.dot(self.work.lam[:m], self.work.phit[:m]))
         loss = t_before - self.kinetic(y) + drive_work
         self.impact_losses.append([t, loss, None, drive_work])  # index filled in by the loop
-        e = float(self.model.con_restitution[c])
         name = self.c.constraint_names[c]
-        self.events.append(Event(t, name, "closed", {"energy_lost": loss, "restitution": e,
-                                                      "drive_impulse_work": drive_work}))
+        detail = {"energy_lost": loss, "restitution": e, "drive_impulse_work": drive_work,
+                  "approach_velocity": approach}
+        if resting:
+            detail["resting"] = f"rebound slower than rest_velocity = {self.rest_velocity:g}"
+        self.events.append(Event(t, name, "closed", detail))
         if e > 0.0:
             d.active[c] = 0  # it bounces: the gap opens again at once
             self.events.append(Event(t, name, "bounced", {}))
 
-    def slip_velocity(self, p: int, t: float, y) -> float:
-        """Velocity along the tangential lock ``p`` (its row times qd)."""
+    def row_rate(self, p: int, t: float, y) -> float:
+        """Rate of the one-row constraint ``p`` (``Phi_q qd + Phi_t``): the velocity along a
+        tangential lock, or a gap's rate."""
         nq = self.nq
         return float(row_velocity(self.model, self.data, self.work, p, t, y[:nq],
                                   y[nq:2 * nq]))
@@ -353,19 +376,17 @@ class _Driver:
         """Make the mode consistent at ``t``: release unilateral constraints that would pull,
         close gaps that are shut (with an impact if approaching)."""
         model, d, nq = self.model, self.data, self.nq
-        scratch = self.work.phi.shape[0] - 1
         for _ in range(4 * max(1, model.con_kind.shape[0])):
             self.project(t, y)
             changed = False
-            for c in np.nonzero(model.con_unilateral)[0]:
-                # a follower only closes through its own event, never by being found shut
-                # at a restart (its master may have come back with it far past its gap)
-                if d.active[c] or model.con_follows[c] >= 0:
-                    continue
-                evaluate_constraint(model, d, self.work, c, t, y[:nq], y[nq:2 * nq], scratch)
-                if self.work.phi[scratch] < -1e-9:
-                    self.close(int(c), t, y)
-                    changed = True
+            # close the gaps found shut, in constraint order (each impact moves the state the
+            # next gap is measured at); a follower only closes through its own event, never by
+            # being found shut at a restart (its master may have come back far past its gap)
+            c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], 0, -1e-9)
+            while c >= 0:
+                self.close(int(c), t, y)
+                changed = True
+                c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], c + 1, -1e-9)
             qdd = np.empty(nq)
             m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
             worst, worst_c = -self.lam_tol, -1
@@ -390,7 +411,7 @@ class _Driver:
                         self.slip(c, t, y, lam_t)
                         changed = True
                 else:
-                    v = self.slip_velocity(p, t, y)
+                    v = self.row_rate(p, t, y)
                     if abs(v) > 1e-12:
                         d.slip_sign[c] = -1.0 if v > 0 else 1.0  # friction opposes the slip
                         continue

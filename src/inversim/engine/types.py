@@ -86,7 +86,9 @@ def make_work(model: Model) -> Work:
         Q=np.zeros(nq),
         tmp_q=np.zeros(nq),
         energy=np.zeros(4),  # potential (springs), dissipated power, input power, gravity pot.
-        rank=np.zeros(2, dtype=np.int64),  # rows, rank-deficiency count of the last solve
+        # rows and rank-deficiency count of the last accelerations; 1 while work.L is the
+        # Cholesky factor of the rows they assembled (assembling rows again clears it)
+        rank=np.zeros(3, dtype=np.int64),
         scratch_q=np.zeros(nq),
         scratch_qd=np.zeros(nq),
         # for the pivoted (rank-deficient) and non-symmetric solves
