@@ -98,6 +98,21 @@ def test_slider_crank_kinematics_and_driving_torque():
     assert np.abs(result.energy_balance()["error"]).max() < 1e-9
 
 
+def test_slider_crank_driven_into_its_dead_centre_fails_naming_the_linkage():
+    # a rod shorter than the crank: the crank can turn only to asin(l / r), where the rod
+    # stands across the guide (a toggle); driven on at constant speed the run must stop
+    # there and say why, naming the constraints of the locked linkage
+    r, l, omega = 0.1, 0.08, 12.0
+    result = simulate(slider_crank_system(r, l, omega), 0.2, rtol=1e-10, atol=1e-12)
+    assert result.status == "failed"
+    t_lock = math.asin(l / r) / omega
+    t_stop = float(result.message.split(" at t = ")[1].split(" s")[0])
+    assert t_lock - 1e-6 < t_stop <= t_lock
+    assert "near-singular" in result.message
+    for name in ("crank_pin", "wrist_pin", "guide"):
+        assert name in result.message
+
+
 def test_double_pendulum_matches_sympy_minimal_coordinates():
     params = {"L1": 0.6, "L2": 0.45, "m1": 1.2, "m2": 0.7}
     theta0 = (-math.pi / 2 + 1.9, -math.pi / 2 + 0.7)

@@ -230,6 +230,37 @@ def test_bouncing_ball_comes_to_rest_instead_of_zeno():
         simulate(s, 0.1, rest_velocity=-1.0)
 
 
+def test_disc_slides_off_the_end_of_a_segment():
+    # frictionless disc on an incline from rest: s(t) = g sin(a) t^2 / 2 along it; the contact
+    # releases when the support point reaches the segment's end, then free flight
+    alpha, radius, half, mass = math.radians(30.0), 0.05, 0.2, 0.5
+    down = np.array([math.cos(alpha), -math.sin(alpha)])
+    normal = np.array([math.sin(alpha), math.cos(alpha)])
+    s = System()
+    disc = s.add_body("disc", mass, 0.5 * mass * radius**2, tuple(radius * normal))
+    s.add_ellipse_line_contact("incline", s.ground, (0.0, 0.0), tuple(normal), disc,
+                               (0.0, 0.0), (radius, radius), half_length=half)
+    t_edge = math.sqrt(2 * half / (G * math.sin(alpha)))
+    result = simulate(s, t_edge + 0.2, rtol=1e-12, atol=1e-14)
+    assert result.status == "success", result.message
+    released = [ev for ev in result.events if ev.kind == "released"]
+    assert len(released) == 1 and released[0].element == "incline"
+    assert "end of the segment" in released[0].detail["why"]
+    assert abs(released[0].time - t_edge) < 1e-9
+    on = result.t < t_edge - 1e-6
+    assert np.allclose(result.multiplier("incline")[on, 0], mass * G * math.cos(alpha),
+                       rtol=1e-9)
+    # after the edge: a parabola from the release state
+    after = result.t > t_edge + 1e-6
+    tau = result.t[after] - t_edge
+    v_edge = G * math.sin(alpha) * t_edge * down
+    p_edge = radius * normal + half * down
+    x = p_edge[0] + v_edge[0] * tau
+    y = p_edge[1] + v_edge[1] * tau - 0.5 * G * tau**2
+    assert np.abs(result.coordinate("disc.x")[after] - x).max() < 1e-9
+    assert np.abs(result.coordinate("disc.y")[after] - y).max() < 1e-9
+
+
 # ---------------------------------------------------------------- loads, paths
 def test_tabulated_applied_force_on_free_body():
     s = System(gravity=(0.0, 0.0))

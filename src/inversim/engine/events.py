@@ -12,7 +12,9 @@ a crossing is located by the Illinois method on the step's continuous extension,
 * coordinate / velocity: ``q[i] - value`` or ``qd[i] - value`` (user events, terminal or not);
 * Coulomb friction at a normal contact: ``mu f_n - |f_t|`` while its tangential lock sticks
   (falling: it starts to slip), ``-s v_t`` while it slips with friction sign ``s`` (falling:
-  the slip stops and the lock sticks again).
+  the slip stops and the lock sticks again);
+* segment end: while an ellipse-on-segment contact is active, the distance of the ellipse's
+  support point to the segment's nearer end (falling through 0: it slides off; release).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from .types import (
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
+    GUARD_SEGMENT_END,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
 )
@@ -77,6 +80,12 @@ def guard_value(model, data, work, g, t, q, qd, m, fresh=False):
             elif work.row_con[i] == p:
                 lt = work.lam[i]
         return model.con_friction[idx] * ln - abs(lt)  # stick holds while > 0
+    if kind == GUARD_SEGMENT_END:
+        if data.active[idx] == 0:
+            return 1.0  # released: its gap guard watches it
+        if not fresh:
+            evaluate_constraint(model, data, work, idx, t, q, qd, scratch)  # the overhang
+        return -data.con_state[idx]
     if kind == GUARD_COORDINATE:
         return q[idx] - model.guard_value[g]
     if kind == GUARD_VELOCITY:

@@ -38,6 +38,7 @@ from .types import (
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
+    GUARD_SEGMENT_END,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
     make_work,
@@ -218,7 +219,8 @@ def simulate(
             continue
         if code in FAILURES:
             status = "failed"
-            message = f"{FAILURES[code]} at t = {t:.9g} s"
+            message = f"{FAILURES[code]} at t = {t:.9g} s" + _near_singular(compiled, data,
+                                                                              work, t, y)
             break
         if code == STATUS_RANK_CHANGE:
             events.append(driver.rank_event(t, y, int(work.rank[1])))
@@ -439,6 +441,11 @@ class _Driver:
                 self.release(idx, t, "multiplier reached zero", 0.0)
             else:
                 self.close(idx, t, y)
+        elif kind == GUARD_SEGMENT_END:
+            nq = self.nq
+            m = accelerations(model, self.data, self.work, t, y[:nq], y[nq:2 * nq],
+                              np.empty(nq))
+            self.release(idx, t, "slid off the end of the segment", self.multiplier_of(idx, m))
         elif kind == GUARD_CURVE_JOIN:
             self.events.append(Event(t, guard.element, "curve_join",
                                      {"arc_length": float(model.guard_value[g])}))
@@ -468,6 +475,33 @@ class _Driver:
         return Event(t, ", ".join(names) if names else "constraints", "rank_change",
                      {"rank_deficiency": deficiency, "configuration": what,
                       "elements": names})
+
+
+def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
+    """Why a run may have stalled: the active rows nearly dependent at ``(t, y)`` (a toggle
+    or dead-centre position, a limb stretched straight), as text naming the constraints
+    whose rows make up the near-dependence; empty if the rows are well conditioned."""
+    from .assembly import _rows
+
+    nq = compiled.n_coordinates
+    if not np.all(np.isfinite(y[:2 * nq])):
+        return ""
+    J, _, _, row_con = _rows(compiled, data, work, t, y[:nq], y[nq:2 * nq])
+    if J.shape[0] == 0:
+        return ""
+    scale = np.linalg.norm(J, axis=1, keepdims=True)
+    u, sv, _ = np.linalg.svd(J / np.where(scale > 0, scale, 1.0))
+    if sv.size < J.shape[0]:
+        ratio, vector = 0.0, u[:, sv.size]
+    else:
+        ratio, vector = float(sv[-1] / sv[0]), u[:, -1]
+    if ratio >= threshold:
+        return ""
+    involved = sorted({int(row_con[i]) for i in np.nonzero(np.abs(vector) > 0.1)[0]})
+    names = ", ".join(compiled.constraint_names[c] for c in involved)
+    return (f"; the configuration is near-singular there (smallest relative singular value of "
+            f"the constraint Jacobian {ratio:.1e}; nearly dependent: {names}), e.g. a linkage "
+            "at a toggle (dead-centre) position")
 
 
 def _arm_open_gaps(model, data, g_prev) -> None:

@@ -44,6 +44,7 @@ from .types import (
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
+    GUARD_SEGMENT_END,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
     INT_WIDTH,
@@ -414,7 +415,10 @@ class System:
         ``line_normal`` (body frame of the line body) points to the side where the ellipse is;
         ``semi_axes = (a, b)`` with ``a`` along the ellipse axis at ``axis_angle`` in the
         ellipse body's frame; ``offset`` is a clearance kept between them (m); ``half_length``
-        (m, 0 = unbounded) makes the line a segment of that half length about ``line_point``.
+        (m, 0 = unbounded) makes the line a segment of that half length about ``line_point``:
+        the contact then only closes over the segment, and an active contact releases when
+        the ellipse's support point slides past an end (the body tips off the edge; the
+        edge itself is not a contact surface).
         """
         a = self.body(line_body)
         b = self.body(ellipse_body)
@@ -657,6 +661,9 @@ class CompiledSystem:
             active[k] = 1 if e.initially_active else 0
             if e.unilateral:
                 guards.append(Guard(e.name, GUARD_UNILATERAL, k, 0.0, -1, False, e.name))
+            if e.kind == "ellipse_line_contact" and e.floats[10] > 0.0:
+                guards.append(Guard(f"{e.name}.edge", GUARD_SEGMENT_END, k, 0.0, -1, False,
+                                    e.name))
             if "friction" in e.meta:
                 con_fpartner[k] = index[e.meta["friction"][0]]
                 con_mu[k] = e.meta["friction"][1]

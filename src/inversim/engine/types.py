@@ -62,6 +62,8 @@ GUARD_COORDINATE = 2  # q[index] - value
 GUARD_VELOCITY = 3  # qd[index] - value
 GUARD_FRICTION = 4  # at a normal contact with Coulomb friction: mu f_n - |f_t| while the
 #                     tangential lock holds (stick), -s v_t while it slips (falling: event)
+GUARD_SEGMENT_END = 5  # an active ellipse-on-segment contact: the support point's distance to
+#                        the nearer end of the segment (falling through 0: it slides off)
 
 INT_WIDTH = 8
 FLOAT_WIDTH = 12

@@ -11,6 +11,9 @@ The line may be a segment: with ``half_length > 0`` it spans ``half_length`` eit
 of ``p_A``.  Where the ellipse's nearest point lies beyond an end, the residual is
 ``max(gap, excess)`` with ``excess`` the distance past the end along the line, so a body
 beside the segment cannot touch it (a released contact only closes over the segment).
+``state[c]`` is left holding ``excess`` (< 0 while the support point is on the segment): an
+active contact releases where it reaches 0, the body sliding off the end (the engine's
+segment-end guard), so that the residual of an active contact is always its gap.
 
 Integer parameters ``(body_b, body_a)``; floats ``(u_c, v_c, axis_angle, a, b, u_p, v_p, n_x,
 n_y, offset, half_length)``: centre and axis angle in B's frame, the semi-axes, the line point
@@ -60,6 +63,7 @@ def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gam
         sx, sy = rotate(ang, a_ * a_ * math.cos(psi) / h, b_ * b_ * math.sin(psi) / h)
         along = -ny * (dx - sx) + nx * (dy - sy)
         excess = abs(along) - half
+        state[c] = excess
         if excess > gap:
             gap = excess
     phi[r] = gap
