@@ -261,6 +261,46 @@ def test_disc_slides_off_the_end_of_a_segment():
     assert np.abs(result.coordinate("disc.y")[after] - y).max() < 1e-9
 
 
+def test_compliant_joint_limit_is_a_one_sided_torsional_spring():
+    # a free rotor (no gravity) runs into a lower stop of stiffness k at speed w0: half a
+    # harmonic oscillation of period 2 pi sqrt(I / k) inside, elastic without damping
+    inertia, k, w0, start = 0.01, 10.0, 2.0, 0.1
+    s = System(gravity=(0.0, 0.0))
+    rotor = s.add_body("rotor", 1.0, inertia, angle=start, angular_velocity=-w0)
+    s.add_revolute("pivot", s.ground, (0.0, 0.0), rotor, (0.0, 0.0))
+    s.add_joint_limit("stop", s.ground, rotor, lower=0.0, stiffness=k)
+    root = math.sqrt(inertia / k)
+    t_in = start / w0
+    t_out = t_in + math.pi * root
+    t = np.linspace(0.0, t_out + 0.05, 401)
+    result = simulate(s, float(t[-1]), t_eval=t, rtol=1e-12, atol=1e-14)
+    assert result.status == "success", result.message
+    # a force element: its engagement and release are events (the damping switches there)
+    assert [(e.kind, round(e.time, 9)) for e in result.events] == [
+        ("engaged", round(t_in, 9)), ("left", round(t_out, 9))]
+    theta = result.coordinate("rotor.theta")
+    inside = (t > t_in) & (t < t_out)
+    expected = np.where(t <= t_in, start - w0 * t,
+                        np.where(inside, -w0 * root * np.sin((t - t_in) / root),
+                                 w0 * (t - t_out)))
+    assert np.abs(theta - expected).max() < 1e-8
+    assert abs(theta.min() + w0 * root) < 1e-6
+    assert np.abs(result.energy_balance()["error"]).max() < 1e-10
+    # with damping it loses energy, never pulls, and the balance still closes
+    s2 = System(gravity=(0.0, 0.0))
+    rotor = s2.add_body("rotor", 1.0, inertia, angle=start, angular_velocity=-w0)
+    s2.add_revolute("pivot", s2.ground, (0.0, 0.0), rotor, (0.0, 0.0))
+    s2.add_joint_limit("stop", s2.ground, rotor, lower=0.0, stiffness=k, damping=0.05)
+    r2 = simulate(s2, float(t[-1]), t_eval=t, rtol=1e-12, atol=1e-14)
+    eb = r2.energy_balance()
+    w_end = r2.qd[-1, 2]
+    assert 0.0 < w_end < w0
+    assert abs(eb["dissipated"].iloc[-1] - 0.5 * inertia * (w0**2 - w_end**2)) < 1e-9
+    assert np.abs(eb["error"]).max() < 1e-10
+    with pytest.raises(ModelError, match="stiffness = 0"):
+        s2.add_joint_limit("stop2", s2.ground, rotor, upper=1.0, stiffness=0.0)
+
+
 # ---------------------------------------------------------------- loads, paths
 def test_tabulated_applied_force_on_free_body():
     s = System(gravity=(0.0, 0.0))

@@ -54,6 +54,28 @@ def test_static_sag_matches_hand_calculation():
     assert abs(hand + 0.01092) < 1e-5  # about -11 mm, as the reconstruction notes say
 
 
+def test_compliant_end_stops_engage_and_keep_the_energy_balance():
+    run = run_inversion({"limit_model": "compliant", "limit_stiffness": "5 N*m/rad",
+                         "limit_damping": "0.02 N*m*s/rad", "duration": "1.0 s"})
+    assert run.status == "success", run.result.message
+    engaged = [e for e in run.result.events if e.kind == "engaged"]
+    assert any(e.element == "hip_limit.upper" for e in engaged)
+    # no rigid limit exists in this model, so none can close
+    assert not any(e.kind == "closed" and "_limit." in e.element for e in run.result.events)
+    assert run.summary["limit_events"]
+    # the stops are force elements: their work is in the balance (potential and dissipation)
+    eb = run.result.energy_balance()
+    scale = np.abs(eb["work_drive"]).max() + np.abs(eb["potential_gravity"] -
+                                                     eb["potential_gravity"].iloc[0]).max()
+    assert np.abs(run.series["energy_error"]).max() <= 1e-6 * scale
+    # beyond its limit the hip carries the stop's torque on top of its spring-damper
+    p = run.params
+    over = run.series["hip_angle"].to_numpy() > p["hip_joint_angle_max"] + 1e-3
+    assert over.any()
+    assert np.abs(run.series["hip_torque"].to_numpy()[over]).max() > \
+        p["limit_stiffness"] * 1e-3
+
+
 def test_energy_balance_closes(default_run):
     s = default_run.series
     eb = default_run.result.energy_balance()

@@ -45,8 +45,8 @@ def applied_forces(model, data, work, t, q, qd):
     inp = 0.0
     fk = model.frc_kind
     for f in range(fk.shape[0]):
-        p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, model.blob, q, qd,
-                                    t, Q)
+        p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, model.blob,
+                                    data.frc_state, q, qd, t, Q)
         pot += p_
         diss += d_
         inp += i_

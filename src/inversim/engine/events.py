@@ -14,7 +14,10 @@ a crossing is located by the Illinois method on the step's continuous extension,
   (falling: it starts to slip), ``-s v_t`` while it slips with friction sign ``s`` (falling:
   the slip stops and the lock sticks again);
 * segment end: while an ellipse-on-segment contact is active, the distance of the ellipse's
-  support point to the segment's nearer end (falling through 0: it slides off; release).
+  support point to the segment's nearer end (falling through 0: it slides off; release);
+* compliant stop: the penetration of a ``rotational_stop`` force element (either way through
+  0: it engages or lets go; nothing is reset, but the step restarts where its damping
+  switches on).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from .types import (
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
     GUARD_SEGMENT_END,
+    GUARD_STOP,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
 )
@@ -86,6 +90,12 @@ def guard_value(model, data, work, g, t, q, qd, m, fresh=False):
         if not fresh:
             evaluate_constraint(model, data, work, idx, t, q, qd, scratch)  # the overhang
         return -data.con_state[idx]
+    if kind == GUARD_STOP:
+        bb = model.frc_int[idx, 0]
+        ba = model.frc_int[idx, 1]
+        tb = q[3 * bb + 2] if bb >= 0 else 0.0
+        ta = q[3 * ba + 2] if ba >= 0 else 0.0
+        return model.frc_float[idx, 1] * (tb - ta - model.frc_float[idx, 0])
     if kind == GUARD_COORDINATE:
         return q[idx] - model.guard_value[g]
     if kind == GUARD_VELOCITY:

@@ -18,6 +18,7 @@ from .dynamics import evaluate_constraint_entry as evaluate_constraint
 from .dynamics import row_velocity_entry as row_velocity
 from .events import first_shut_gap
 from .events import guard_values_entry as guard_values
+from .forces import KIND_ID as FORCE_KIND_ID
 from .integrate import (
     N_EXTRA,
     STATUS_EVENT,
@@ -39,6 +40,7 @@ from .types import (
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
     GUARD_SEGMENT_END,
+    GUARD_STOP,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
     make_work,
@@ -190,7 +192,9 @@ def simulate(
         rec_y[0] = y
     rec_pos = 1 if record_steps else 0
     eval_pos = 0
-    segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy())]
+    _engage_stops(compiled, data, y)
+    segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy(),
+                 data.frc_state.copy())]
     guard_values(model, data, work, t, y, g_prev)
     accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
     counters[4] = work.rank[1]
@@ -242,7 +246,7 @@ def simulate(
                 rec_pos += 1
                 out_index = rec_pos - 1
             segments.append((out_index, data.active.copy(), data.con_state.copy(),
-                             data.slip_sign.copy()))
+                             data.slip_sign.copy(), data.frc_state.copy()))
             for entry in impact_losses:
                 if entry[2] is None:
                     entry[2] = out_index
@@ -458,6 +462,16 @@ class _Driver:
                 self.slip(idx, t, y, self.multiplier_of(p, m))
             else:
                 self.stick(idx, t, y)
+        elif kind == GUARD_STOP:
+            nq = self.nq
+            w = y[nq:2 * nq]
+            bb, ba = int(model.frc_int[idx, 0]), int(model.frc_int[idx, 1])
+            rate = float(model.frc_float[idx, 1]) * ((w[3 * bb + 2] if bb >= 0 else 0.0)
+                                                     - (w[3 * ba + 2] if ba >= 0 else 0.0))
+            engaged = rate < 0.0
+            self.data.frc_state[idx] = 1.0 if engaged else 0.0
+            self.events.append(Event(t, guard.element, "engaged" if engaged else "left",
+                                     {"rate": rate}))
         elif kind in (GUARD_COORDINATE, GUARD_VELOCITY):
             self.events.append(Event(t, guard.name, "user", {"terminal": guard.terminal}))
         self.settle(t, y)
@@ -504,6 +518,17 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
             "at a toggle (dead-centre) position")
 
 
+def _engage_stops(compiled, data, y) -> None:
+    """Compliant joint stops start engaged where the initial state penetrates them."""
+    model = compiled.model
+    stop = FORCE_KIND_ID["rotational_stop"]
+    for f in np.nonzero(model.frc_kind == stop)[0]:
+        bb, ba = (int(i) for i in model.frc_int[f, :2])
+        rel = (y[3 * bb + 2] if bb >= 0 else 0.0) - (y[3 * ba + 2] if ba >= 0 else 0.0)
+        data.frc_state[f] = 1.0 if model.frc_float[f, 1] * (rel - model.frc_float[f, 0]) < 0 \
+            else 0.0
+
+
 def _arm_open_gaps(model, data, g_prev) -> None:
     """A gap that was just released or bounced, or a slip that just started, sits at zero, on
     either side by round-off; count it as open so that its next closing (possibly within the
@@ -542,12 +567,13 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
     bounds = [s[0] for s in segments[1:]] + [n]
     from .types import Data
 
-    for (start, mode, warm, slip), end in zip(segments, bounds, strict=True):
+    for (start, mode, warm, slip, frc), end in zip(segments, bounds, strict=True):
         start = min(start, n)
         end = min(max(end, start), n)
         if end <= start:
             continue
-        d = Data(active=mode.copy(), con_state=warm.copy(), slip_sign=slip.copy())
+        d = Data(active=mode.copy(), con_state=warm.copy(), slip_sign=slip.copy(),
+                 frc_state=frc.copy())
         sl = slice(start, end)
         ys_seg = np.ascontiguousarray(ys[sl])
         evaluate_outputs(model, d, work, ts[sl], ys_seg, True, tol, qdd[sl], lam[sl], phit[sl],

@@ -45,6 +45,7 @@ from .types import (
     GUARD_CURVE_JOIN,
     GUARD_FRICTION,
     GUARD_SEGMENT_END,
+    GUARD_STOP,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
     INT_WIDTH,
@@ -356,14 +357,29 @@ class System:
             row_labels=("angle",)))
 
     def add_joint_limit(self, name, body_a, body_b, lower: float | None = None,
-                        upper: float | None = None, *, restitution: float = 0.0) -> list[Element]:
-        """One-sided limits on ``theta_B - theta_A`` (rad): exact unilateral constraints.
+                        upper: float | None = None, *, restitution: float = 0.0,
+                        stiffness: float | None = None, damping: float = 0.0) -> list[Element]:
+        """One-sided limits on ``theta_B - theta_A`` (rad).
 
-        Law: inactive while inside ``[lower, upper]``; on reaching a limit a Newton impact with
-        coefficient ``restitution`` (0: the joint stops dead, as a tendon or bony stop would)
-        and then a bilateral constraint for as long as its reaction torque pushes the joint
-        back inside; it releases when that torque would have to pull.  Creates elements
-        ``name.lower`` and ``name.upper``.
+        Rigid (``stiffness`` None, the default): exact unilateral constraints.  Inactive while
+        inside ``[lower, upper]``; on reaching a limit a Newton impact with coefficient
+        ``restitution`` (0: the joint stops dead, as a tendon or bony stop would) and then a
+        bilateral constraint for as long as its reaction torque pushes the joint back inside;
+        it releases when that torque would have to pull.
+
+        Compliant (``stiffness`` in N m/rad, ``damping`` in N m s/rad): force elements, a
+        one-sided torsional spring-damper beyond each limit (``rotational_stop``;
+        ``restitution`` unused), with events where it engages and lets go.  Either way the
+        elements are ``name.lower`` and ``name.upper``.
+
+        Examples
+        --------
+        >>> s = System()
+        >>> bar = s.add_body("bar", 1.0, 0.1, angle=-1.0)
+        >>> _ = s.add_revolute("pivot", s.ground, (0.0, 0.0), bar, (0.0, 0.0))
+        >>> [e.name for e in s.add_joint_limit("stop", s.ground, bar, lower=-1.5,
+        ...                                    stiffness=50.0, damping=0.1)]
+        ['stop.lower']
         """
         if lower is None and upper is None:
             raise ModelError(f"{name}: give lower and/or upper (rad)")
@@ -372,10 +388,21 @@ class System:
         a, b = self.body(body_a), self.body(body_b)
         rel = b.angle - a.angle
         out = []
+        if stiffness is not None:
+            self._distinct(name, a, b)
+            k, c = self._stiff_damp(name, stiffness, damping)
+            if k == 0.0:
+                raise ModelError(f"{name}: stiffness = 0 N*m/rad; a compliant limit needs "
+                                 "stiffness > 0 (or None for a rigid limit)")
         for label, limit, side in (("lower", lower, 1), ("upper", upper, -1)):
             if limit is None:
                 continue
             limit = _finite(f"{name}: {label}", limit)
+            if stiffness is not None:
+                out.append(self._force(Element(
+                    f"{name}.{label}", "rotational_stop", [b.index, a.index],
+                    [limit, float(side), k, c], (b.index, a.index))))
+                continue
             violated = side * (rel - limit) < 0
             out.append(self.add_relative_angle(
                 f"{name}.{label}", a, b, limit, unilateral=True, side=side,
@@ -678,6 +705,7 @@ class CompiledSystem:
         frc_kind = np.zeros(nf, dtype=np.int64)
         frc_int = np.zeros((nf, INT_WIDTH), dtype=np.int64)
         frc_float = np.zeros((nf, FLOAT_WIDTH))
+        self.initial_force_state = np.zeros(max(nf, 1))
         for k, e in enumerate(forces):
             ints = list(e.ints)
             if e.kind == "applied_load":
@@ -687,6 +715,11 @@ class CompiledSystem:
             frc_kind[k] = FORCE_KIND_ID[e.kind]
             frc_int[k, : len(ints)] = ints
             frc_float[k, : len(e.floats)] = e.floats
+            if e.kind == "rotational_stop":
+                guards.append(Guard(e.name, GUARD_STOP, k, 0.0, 0, False, e.name))
+                angle = [system.bodies[i].angle if i >= 0 else 0.0 for i in e.ints[:2]]
+                engaged = e.floats[1] * (angle[0] - angle[1] - e.floats[0]) < 0.0
+                self.initial_force_state[k] = 1.0 if engaged else 0.0
         guards += system.guards
         self.guards = guards
         blob = np.concatenate(blob_parts) if blob_parts else np.zeros(1)
@@ -728,7 +761,8 @@ class CompiledSystem:
     def new_data(self) -> Data:
         """Fresh mode flags and warm starts (the initial ones)."""
         return Data(active=self.initial_active.copy(), con_state=self.initial_state.copy(),
-                    slip_sign=np.zeros_like(self.initial_state))
+                    slip_sign=np.zeros_like(self.initial_state),
+                    frc_state=self.initial_force_state.copy())
 
     def element(self, name: str) -> Element:
         try:

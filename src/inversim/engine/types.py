@@ -18,7 +18,9 @@ Following MuJoCo's split, everything the numba kernels need is in two namedtuple
 
 ``Data`` -- what changes: ``active`` (mode flag per constraint), ``con_state`` (warm starts,
 e.g. the nearest curve point, or a friction lock's moved anchor) and ``slip_sign`` (the
-direction of sliding friction at a normal contact, +-1).  Time and state travel as arguments.
+direction of sliding friction at a normal contact, +-1) and ``frc_state`` (a force
+element's mode, switched only at events so that its law is smooth within a step: 1 while a
+compliant joint stop is engaged).  Time and state travel as arguments.
 
 ``Work`` -- preallocated scratch arrays so that the right-hand side allocates nothing.
 
@@ -44,7 +46,7 @@ Model = namedtuple(
     ],
 )
 
-Data = namedtuple("Data", ["active", "con_state", "slip_sign"])
+Data = namedtuple("Data", ["active", "con_state", "slip_sign", "frc_state"])
 
 Work = namedtuple(
     "Work",
@@ -62,6 +64,9 @@ GUARD_COORDINATE = 2  # q[index] - value
 GUARD_VELOCITY = 3  # qd[index] - value
 GUARD_FRICTION = 4  # at a normal contact with Coulomb friction: mu f_n - |f_t| while the
 #                     tangential lock holds (stick), -s v_t while it slips (falling: event)
+GUARD_STOP = 6  # a compliant joint stop (force element): its penetration sigma (theta_B -
+#                 theta_A - limit), < 0 engaged; the stop's damping switches on there, so the
+#                 step must not straddle it
 GUARD_SEGMENT_END = 5  # an active ellipse-on-segment contact: the support point's distance to
 #                        the nearer end of the segment (falling through 0: it slides off)
 

@@ -205,8 +205,11 @@ def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
                                        neutral_angle=neutral)
         lo = sign * p[f"{names[j]}_min"] + off
         hi = sign * p[f"{names[j]}_max"] + off
+        compliant = p["limit_model"] == "compliant"
         s.add_joint_limit(f"{j}_limit", a, b, lower=min(lo, hi), upper=max(lo, hi),
-                          restitution=p["limit_restitution"])
+                          restitution=p["limit_restitution"],
+                          stiffness=p["limit_stiffness"] if compliant else None,
+                          damping=p["limit_damping"])
     # --- contact regions
     s.add_ellipse_line_contact("contact", pallet, "surface", (0.0, -1.0), body, "centre",
                                (lam, eta), axis_angle=0.0, offset=p["s_h"],

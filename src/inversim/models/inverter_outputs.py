@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ..engine.forces.rotational_stop import stop_torque
 from .inverter import JOINTS, relative_angle_map
 
 STRETCH_THRESHOLD = 0.99
@@ -106,9 +107,13 @@ def series_and_summary(model, result):
         torque = -ff[0] * (rel - ff[2]) - ff[1] * rate
         for side in ("lower", "upper"):
             name = f"{j}_limit.{side}"
-            c = comp.constraint_index[name]
-            sigma = comp.model.con_float[c, 1]
-            torque = torque + sigma * result.multiplier(name)[:, 0]
+            if name in forces:  # compliant stop
+                limit, sigma, k_stop, c_stop = comp.model.frc_float[forces[name], :4]
+                torque = torque + stop_torque(rel, rate, limit, sigma, k_stop, c_stop)
+            else:
+                c = comp.constraint_index[name]
+                sigma = comp.model.con_float[c, 1]
+                torque = torque + sigma * result.multiplier(name)[:, 0]
         cols[f"{j}_torque"] = torque
     drive = result.driver("chain")
     cols["chain_force"] = drive["force_tangential"].to_numpy()

@@ -18,7 +18,7 @@ NAME = "applied_load"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
     b = fi[f, 0]
     if b < 0:
         return 0.0, 0.0, 0.0

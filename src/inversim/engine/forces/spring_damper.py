@@ -18,7 +18,7 @@ NAME = "spring_damper"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 4], ff[f, 5], ff[f, 6]
     pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[f, 0], ff[f, 1])

@@ -280,7 +280,7 @@ def _curve_join_labels(run) -> list[tuple[float, str]]:
 _EVENT_STYLE = {
     # kind -> (marker, colour, legend label)
     "transition": ("v", _BLACK, "contact or stop released/closed"),
-    "limit": ("X", _VERMILLION, "joint end stop closes (impact)"),
+    "limit": ("X", _VERMILLION, "joint end stop reached"),
     "join": ("|", _GREY, "roller passes a straight/arc join"),
 }
 
@@ -289,7 +289,7 @@ def _classify(e) -> str | None:
     if e.kind == "curve_join":
         return "join"
     if "_limit." in str(e.element):
-        return "limit" if e.kind == "closed" else None
+        return "limit" if e.kind in ("closed", "engaged") else None  # rigid / compliant
     if e.element in ("stop", "contact") and e.kind in ("released", "closed"):
         return "transition"
     return None
@@ -338,7 +338,8 @@ def _bottom_legend(fig, handles, ncols=3, *, xlabel_space=0.55, adjust=True) -> 
 
 def _first_limit_after(run, after: float) -> tuple[float, str] | None:
     for e in _events(run):
-        if e.kind == "closed" and "_limit." in str(e.element) and e.time >= after:
+        if e.kind in ("closed", "engaged") and "_limit." in str(e.element) and \
+                e.time >= after:
             joint, side = str(e.element).split("_limit.")
             return float(e.time), f"{joint} reaches its {side} limit"
     return None

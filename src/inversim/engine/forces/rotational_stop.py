@@ -1,0 +1,57 @@
+"""Compliant joint end stop: a one-sided torsional spring-damper beyond an angle limit.
+
+With ``d = sigma (theta_B - theta_A - limit)`` (``sigma = +1`` for a lower limit, ``-1`` for an
+upper one; ``d >= 0`` inside the range) the stop acts only while it is engaged, ``d < 0`` (a mode in
+``Data.frc_state`` switched by an event where ``d`` crosses 0, so that the law is smooth
+within a step: the damping switches on at contact):
+the torque pushing ``d`` back up is ``F = max(0, -k d - c d')`` (``d'`` its rate; the damping
+never pulls, so the stop lets go cleanly), i.e. ``sigma F`` on B and ``-sigma F`` on A.
+Potential ``k d^2 / 2`` while engaged; dissipated power ``-(F + k d) d' >= 0`` (``c d'^2``
+while the damping acts, ``-k d d'`` where the clamp holds ``F`` at 0).
+
+The alternative to the exact unilateral limit (``relative_angle`` declared unilateral, with a
+Newton impact): loads spread over the contact time instead of an impulse, at the price of a
+stiffer system for the explicit integrator (its step must resolve ``sqrt(I / k)``).
+
+Integer parameters ``(body_b, body_a)``; floats ``(limit, sigma, stiffness, damping)``.
+:func:`stop_torque` is the same law on arrays, for outputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..jit import kernel
+
+NAME = "rotational_stop"
+
+
+@kernel(inline=True)
+def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+    bb, ba = fi[f, 0], fi[f, 1]
+    limit, sigma, k, c = ff[f, 0], ff[f, 1], ff[f, 2], ff[f, 3]
+    if state[f] == 0.0:
+        return 0.0, 0.0, 0.0  # not engaged (the mode switches at the stop's events)
+    tb = q[3 * bb + 2] if bb >= 0 else 0.0
+    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    # not clamped at 0: past the exit within the step that finds it, F stays 0 and the
+    # energy terms continue smoothly (V, D have no kink for the continuous extension to miss)
+    d = sigma * (tb - ta - limit)
+    wb = qd[3 * bb + 2] if bb >= 0 else 0.0
+    wa = qd[3 * ba + 2] if ba >= 0 else 0.0
+    rate = sigma * (wb - wa)
+    force = max(0.0, -k * d - c * rate)
+    if bb >= 0:
+        Q[3 * bb + 2] += sigma * force
+    if ba >= 0:
+        Q[3 * ba + 2] -= sigma * force
+    return 0.5 * k * d * d, -(force + k * d) * rate, 0.0
+
+
+def stop_torque(relative_angle, relative_rate, limit, sigma, stiffness, damping):
+    """Torque of the stop on body B (``sigma F``) for arrays of ``theta_B - theta_A`` and its
+    rate: the law of :func:`evaluate`."""
+    d = sigma * (np.asarray(relative_angle, dtype=float) - limit)
+    rate = sigma * np.asarray(relative_rate, dtype=float)
+    force = np.where(d < 0.0, np.maximum(0.0, -stiffness * d - damping * rate), 0.0)
+    return sigma * force
