@@ -76,6 +76,26 @@ def test_compliant_end_stops_engage_and_keep_the_energy_balance():
         p["limit_stiffness"] * 1e-3
 
 
+def test_default_tolerance_is_converged(default_run):
+    # the default rtol/atol against a run 1000 times tighter: the same events in the same
+    # order at the same times, and the summary's numbers within 1e-5 relative
+    tight = run_inversion({"rtol": default_run.params["rtol"] * 1e-3,
+                           "atol": default_run.params["atol"] * 1e-3})
+    ev = [(e.element, e.kind) for e in default_run.result.events]
+    assert ev == [(e.element, e.kind) for e in tight.result.events]
+    times = np.array([e.time for e in default_run.result.events])
+    assert np.abs(times - [e.time for e in tight.result.events]).max() < 1e-6
+    a, b = default_run.summary, tight.summary
+    keys = ["slide_time", "lift_off_time", "legs_stretched_time", "final_body_angle_deg",
+            "body_angle_min_deg", "peak_body_angular_velocity", "peak_chain_force",
+            "peak_drive_power"]
+    for k in keys:
+        assert abs(a[k] - b[k]) <= 1e-5 * abs(b[k]), k
+    for j in ("toe", "ankle", "knee", "hip"):
+        for k in ("force_peak", "tension_peak", "torque_peak"):
+            assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 1e-5 * abs(b["joints"][j][k])
+
+
 def test_energy_balance_closes(default_run):
     s = default_run.series
     eb = default_run.result.energy_balance()

@@ -48,6 +48,33 @@ def rhs(model, data, work, t, y, ydot):
     return m
 
 
+@kernel
+def _stages(model, data, work, c_, a_, b_, t, y, f0, h, K, y_stage, y_new, counters):
+    """The stages ``K`` of one explicit Runge-Kutta step of ``h`` from ``(t, y)`` with
+    ``f0 = f(t, y)``, and its solution ``y_new``; False if that is not finite."""
+    n = y.shape[0]
+    ns = c_.shape[0]
+    for i in range(n):
+        K[0, i] = f0[i]
+    for s in range(1, ns):
+        for i in range(n):
+            acc = 0.0
+            for j in range(s):
+                acc += a_[s, j] * K[j, i]
+            y_stage[i] = y[i] + h * acc
+        rhs(model, data, work, t + c_[s] * h, y_stage, K[s])
+        counters[2] += 1
+    finite = True
+    for i in range(n):
+        acc = 0.0
+        for s in range(ns):
+            acc += b_[s] * K[s, i]
+        y_new[i] = y[i] + h * acc
+        if not math.isfinite(y_new[i]):
+            finite = False
+    return finite
+
+
 @kernel(inline=True)
 def _project_step(model, data, work, t, y, tol, max_iter, counters, stats, rows_ready):
     """Project the state ``y`` of an accepted step; count the iterations, keep the largest
@@ -208,26 +235,8 @@ def integrate(
             last = True
         if h < min_step:
             return STATUS_STEP_TOO_SMALL, t, h, -1, eval_pos, rec_pos
-        # stages
-        for i in range(n):
-            K[0, i] = f0[i]
-        for s in range(1, ns):
-            for i in range(n):
-                acc = 0.0
-                for j in range(s):
-                    acc += a_[s, j] * K[j, i]
-                y_stage[i] = y[i] + h * acc
-            rhs(model, data, work, t + c_[s] * h, y_stage, K[s])
-            counters[2] += 1
-        for i in range(n):
-            acc = 0.0
-            for s in range(ns):
-                acc += b_[s] * K[s, i]
-            y_new[i] = y[i] + h * acc
-        finite = True
-        for i in range(n):
-            if not math.isfinite(y_new[i]):
-                finite = False
+        finite = _stages(model, data, work, c_, a_, b_, t, y, f0, h, K, y_stage, y_new,
+                         counters)
         if adaptive:
             # the error norm covers q and qd; the work integrals are quadratures that ride
             # along (starting from zero they would otherwise dictate the step at atol)
@@ -276,6 +285,7 @@ def integrate(
         # events on the unprojected continuous extension
         event_g = -1
         theta_event = 2.0
+        theta_before = 2.0  # the event's bracket: its guard has not yet crossed here
         rows_ready = adaptive  # work holds the rows of the right-hand side at (t_new, y_new)
         if ng > 0:
             # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
@@ -289,17 +299,66 @@ def integrate(
                         continue
                     if tr < theta_event:
                         theta_event = tr
+                        theta_before = tl
                         event_g = g
         if event_g >= 0:
-            t_hit = t + theta_event * h
-            while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
-                theta = (t_eval[eval_pos] - t) / h
-                dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
-                out_y[eval_pos, :] = ytmp
-                eval_pos += 1
-            dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
-            for i in range(n):
-                y[i] = ytmp[i]
+            # the state just before the crossing (within the location tolerance), so that no
+            # stage of the step recomputed below reaches past it
+            t_hit = t + theta_before * h
+            # this step ran past the event: where the guard marks a switch of the law (a
+            # curve join's curvature, a stop's damping), its stages beyond it spoil the
+            # continuous extension there, and the work integrals (outside the error norm)
+            # keep that error; so take the state at the event from the step recomputed up
+            # to it, all of whose stages lie before it (a stage at c = 1 just past a join
+            # cost 1e-5 J of the inverter's energy balance at rtol 1e-7)
+            h_event = t_hit - t
+            if h_event > 0.0:
+                # The crossing located on this step's extension is only as good as that
+                # extension near the switch, so the recomputed step can still end past it:
+                # then end it earlier (by 1e-12 h, 1e-10 h, ...) until its own guard value is
+                # on the side the guard started from.
+                pre = 1.0 if g_prev[event_g] > 0.0 else -1.0
+                t_right = t + theta_event * h  # past the crossing on this step's extension
+                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+                g_right = guard_single(model, data, work, event_g, t_right, ytmp)
+                h_before = h_event
+                back = 1e-12 * h_before
+                g_at = 0.0
+                for _ in range(8):
+                    _stages(model, data, work, c_, a_, b_, t, y, f0, h_event, K, y_stage,
+                            y_new, counters)
+                    g_at = guard_single(model, data, work, event_g, t + h_event, y_new)
+                    if g_at * pre > 0.0:
+                        break
+                    h_event = max(h_before - back, 0.5 * h_before)
+                    back *= 100.0
+                t_at = t + h_event
+                if adaptive and c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
+                    for i in range(n):
+                        f1[i] = K[ns - 1, i]
+                else:
+                    rhs(model, data, work, t_at, y_new, f1)
+                    counters[2] += 1
+                while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
+                    theta = (t_eval[eval_pos] - t) / h_event
+                    dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
+                    out_y[eval_pos, :] = ytmp
+                    eval_pos += 1
+                # Then step across the switch, to the crossing estimated between this state
+                # and the far side, plus 10 ps (first order: the error is (that time)^2 times
+                # the rate of f before the switch, and 10 ps times its jump after it), so
+                # that the restart, whose first stage is the derivative there, already sees
+                # the law after the switch.
+                t_star = t_at
+                if g_at * pre > 0.0 and g_right != g_at and t_right > t_at:
+                    t_star = t_at + (t_right - t_at) * g_at / (g_at - g_right)
+                across = (t_star - t_at) + 1e-11 + 1e-14 * abs(t)
+                t_hit = t_at + across
+                for i in range(n):
+                    y[i] = y_new[i] + across * f1[i]
+                while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
+                    out_y[eval_pos, :] = y
+                    eval_pos += 1
             counters[0] += 1
             guard_values(model, data, work, t_hit, y, g_prev)
             if record_steps:

@@ -148,8 +148,8 @@ INVERTER_PARAMETERS: list[Parameter] = [
        **POSITIVE),
     _p("output_step", "dt", 0.002, "s", "ms", "spacing of the output time grid", "simulation",
        "chosen", **POSITIVE),
-    _p("relative_tolerance", "rtol", 1e-8, "1", "1", "integrator relative tolerance",
+    _p("relative_tolerance", "rtol", 1e-7, "1", "1", "integrator relative tolerance",
        "simulation", "chosen", **POSITIVE),
-    _p("absolute_tolerance", "atol", 1e-10, "1", "1", "integrator absolute tolerance",
+    _p("absolute_tolerance", "atol", 1e-9, "1", "1", "integrator absolute tolerance",
        "simulation", "chosen", **POSITIVE),
 ]
