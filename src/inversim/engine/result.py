@@ -140,6 +140,10 @@ class Result:
         """
         import pandas as pd
 
+        return pd.DataFrame(self.reaction_columns(name))
+
+    def reaction_columns(self, name: str) -> dict[str, np.ndarray]:
+        """The columns of :meth:`reaction` as arrays (no DataFrame: cheaper in sweeps)."""
         c = self.compiled.constraint_index.get(name)
         if c is None:
             raise KeyError(f"no constraint named {name!r}; constraints: "
@@ -161,10 +165,10 @@ class Result:
                 m = m - (rx * fy - ry * fx)
         else:
             along, across = fx, fy
-        return pd.DataFrame({
+        return {
             "t": self.t, "fx": fx, "fy": fy, "f_along": along, "f_across": across,
             "magnitude": np.hypot(fx, fy), "moment": m, "active": self.active[:, c],
-        })
+        }
 
     def driver(self, name: str):
         """Force or torque and power of a driven constraint (``driven_point``/``driven_angle``).
@@ -174,21 +178,25 @@ class Result:
         """
         import pandas as pd
 
+        return pd.DataFrame(self.driver_columns(name))
+
+    def driver_columns(self, name: str) -> dict[str, np.ndarray]:
+        """The columns of :meth:`driver` as arrays."""
         lam = self.multiplier(name)
         rows = self.compiled.rows_of(name)
         phit = self.phit[:, rows]
         power = -(lam * phit).sum(axis=1)
         el = self.compiled.element(name)
         if el.kind == "driven_angle":
-            return pd.DataFrame({"t": self.t, "torque": lam[:, 0], "power": power})
+            return {"t": self.t, "torque": lam[:, 0], "power": power}
         speed = np.hypot(phit[:, 0], phit[:, 1])
         with np.errstate(invalid="ignore", divide="ignore"):
             tx = np.where(speed > 0, -phit[:, 0] / speed, np.nan)
             ty = np.where(speed > 0, -phit[:, 1] / speed, np.nan)
-        return pd.DataFrame({
+        return {
             "t": self.t, "force_x": lam[:, 0], "force_y": lam[:, 1],
             "force_tangential": lam[:, 0] * tx + lam[:, 1] * ty, "power": power,
-        })
+        }
 
     def energy_balance(self):
         """Energy terms and the balance error, J.
@@ -198,13 +206,17 @@ class Result:
         """
         import pandas as pd
 
+        return pd.DataFrame(self.energy_balance_columns())
+
+    def energy_balance_columns(self) -> dict[str, np.ndarray]:
+        """The columns of :meth:`energy_balance` as arrays."""
         e = self.energy
         total = e["kinetic"] + e["potential_gravity"] + e["potential_springs"]
         supplied = e["work_drive"] + e["work_applied"] - e["dissipated"] - e["impact_loss"]
-        return pd.DataFrame({
+        return {
             "t": self.t, **{k: v for k, v in e.items()}, "mechanical": total,
             "error": (total - total[0]) - (supplied - supplied[0]),
-        })
+        }
 
     def max_residual(self) -> tuple[float, float]:
         """Largest position and velocity residual over the outputs."""

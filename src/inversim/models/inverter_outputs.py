@@ -83,8 +83,8 @@ def series_and_summary(model, result):
     # joint loads
     forces = {nm: k for k, nm in enumerate(comp.force_names)}
     for j in JOINTS:
-        reac = result.reaction(j)
-        fx, fy = reac["fx"].to_numpy(), reac["fy"].to_numpy()
+        reac = result.reaction_columns(j)
+        fx, fy = reac["fx"], reac["fy"]
         limb = AXIS_LIMB[j]
         th = _angle(result, limb)
         ax, ay = np.cos(th), np.sin(th)
@@ -115,17 +115,16 @@ def series_and_summary(model, result):
                 sigma = comp.model.con_float[c, 1]
                 torque = torque + sigma * result.multiplier(name)[:, 0]
         cols[f"{j}_torque"] = torque
-    drive = result.driver("chain")
-    cols["chain_force"] = drive["force_tangential"].to_numpy()
-    cols["drive_power"] = drive["power"].to_numpy()
+    drive = result.driver_columns("chain")
+    cols["chain_force"] = drive["force_tangential"]
+    cols["drive_power"] = drive["power"]
     toe = np.column_stack([cols["toe_x"], cols["toe_y"]])
     hip = np.column_stack([cols["hip_x"], cols["hip_y"]])
     cols["leg_stretch"] = np.linalg.norm(hip - toe, axis=1) / (p["l1"] + p["l2"] + p["l3"])
     cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
     cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
-    cols["energy_error"] = result.energy_balance()["error"].to_numpy()
-    series = pd.DataFrame(cols)
-    return series, _summary(model, result, series)
+    cols["energy_error"] = result.energy_balance_columns()["error"]
+    return pd.DataFrame(cols), _summary(model, result, cols)
 
 
 def _first_event(result, element, kind):
@@ -136,9 +135,10 @@ def _first_event(result, element, kind):
 
 
 def _summary(model, result, s) -> dict:
-    t = s["t"].to_numpy()
+    """The summary from the series' columns ``s`` (a dict of arrays)."""
+    t = s["t"]
     regions = []
-    for r in s["region"].to_numpy():
+    for r in s["region"]:
         if not regions or regions[-1] != int(r):
             regions.append(int(r))
     transitions = []
@@ -151,15 +151,15 @@ def _summary(model, result, s) -> dict:
     if slide is None:  # Coulomb contact: the lock slips instead of being released
         slide = _first_event(result, "stop", "slip")
     recontact = _first_event(result, "contact", "closed")
-    theta_w = s["pallet_angle"].to_numpy()
+    theta_w = s["pallet_angle"]
     lift_angle = float(np.interp(lift, t, theta_w)) if lift is not None else None
     limit_events = [{"time": e.time, "element": e.element, "event": e.kind}
                     for e in result.events if "_limit." in e.element]
     # legs stretched (the paper's singularity, Figs. 7-8): the toe-to-hip distance reaches
     # STRETCH_THRESHOLD (99 %) of the leg's length l1 + l2 + l3 while the body is free; the joint
     # named is the leg joint then closest to straight
-    rho = s["leg_stretch"].to_numpy()
-    free = s["region"].to_numpy() != 1
+    rho = s["leg_stretch"]
+    free = s["region"] != 1
     hit = np.nonzero((rho >= STRETCH_THRESHOLD) & free)[0]
     sing_t, sing_joint = None, None
     if hit.size:
@@ -169,20 +169,20 @@ def _summary(model, result, s) -> dict:
             sing_t = float(t[k - 1] + (STRETCH_THRESHOLD - r0) / (r1 - r0) * (t[k] - t[k - 1]))
         else:
             sing_t = float(t[k])
-        dev = {j: abs(math.pi - float(s[f"{j}_angle"].iloc[k])) for j in ("ankle", "knee")}
+        dev = {j: abs(math.pi - float(s[f"{j}_angle"][k])) for j in ("ankle", "knee")}
         sing_joint = min(dev, key=dev.get)
-    omega_all = s["body_angular_velocity"].to_numpy()
+    omega_all = s["body_angular_velocity"]
     jump_k = int(np.argmax(np.diff(omega_all))) if omega_all.size > 1 else 0
     peaks = {}
     for j in JOINTS:
-        f = s[f"{j}_force"].to_numpy()
-        tq = s[f"{j}_torque"].to_numpy()
+        f = s[f"{j}_force"]
+        tq = s[f"{j}_torque"]
         kf, kt = int(np.argmax(f)), int(np.argmax(np.abs(tq)))
         peaks[j] = {"force_peak": float(f[kf]), "force_peak_time": float(t[kf]),
                     "tension_peak": float(s[f"{j}_tension"].max()),
                     "torque_peak": float(tq[kt]), "torque_peak_time": float(t[kt])}
-    omega = s["body_angular_velocity"].to_numpy()
-    angle = s["body_angle"].to_numpy()
+    omega = s["body_angular_velocity"]
+    angle = s["body_angle"]
     kmin = int(np.argmin(angle))
     summary = {
         "status": result.status,
@@ -212,6 +212,6 @@ def _summary(model, result, s) -> dict:
         "max_drift_before_projection": result.counters["max_drift_position"],
         "max_energy_error": float(np.abs(s["energy_error"]).max()),
         "counters": dict(result.counters),
-        "pallet_stroke_initial": float(s["pallet_stroke"].iloc[0]),
+        "pallet_stroke_initial": float(s["pallet_stroke"][0]),
     }
     return summary
