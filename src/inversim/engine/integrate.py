@@ -220,8 +220,12 @@ def integrate(
     else:
         h = h_in
     h = min(h, max_step)
-    exponent = -1.0 / error_order
+    # proportional-integral step control (Gustafsson; Hairer's DOPRI5 constants): the
+    # integral part damps the step-size oscillation of a stability-limited step
+    beta = 0.04 if error_order >= 4 else 0.0
+    exponent = 1.0 / error_order - 0.75 * beta
     safety = 0.9
+    err_old = 1e-4
     step_rejected = False
     while True:
         if counters[0] >= max_steps:
@@ -249,12 +253,16 @@ def integrate(
                 err += (h * acc / sc) ** 2
             err = math.sqrt(err / n_err) if finite else 1e10
             if err > 1.0:
-                factor = max(0.2, safety * err ** exponent)
+                factor = max(0.2, safety * err ** -exponent)
                 h *= factor
                 counters[1] += 1
                 step_rejected = True
                 continue
-            factor = 10.0 if err == 0.0 else min(10.0, safety * err ** exponent)
+            if err == 0.0:
+                factor = 10.0
+            else:
+                factor = min(10.0, max(0.2, safety * err ** -exponent * err_old ** beta))
+            err_old = max(err, 1e-4)
             if step_rejected:
                 factor = min(1.0, factor)
             step_rejected = False
