@@ -30,6 +30,7 @@ Example
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -107,12 +108,8 @@ def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
     ex, ey, rg = p["e_x"], p["e_y"], p["r_g"]
     d1, d2, d3 = p["d1"], p["d2"], p["d3"]
     run = p["straight_run_length"]
-    track = CompositePath([Line((-run, ey), (0.0, ey)),
-                           EllipticalArc((0.0, 0.0), ex, ey, math.pi / 2, -math.pi),
-                           Line((0.0, -ey), (-run, -ey))])
-    chain = CompositePath([Line((-run, rg), (0.0, rg)),
-                           CircularArc((0.0, 0.0), rg, math.pi / 2, -math.pi),
-                           Line((0.0, -rg), (-run, -rg))])
+    track = _track(ex, ey, run)
+    chain = _chain_path(rg, run)
     # --- machine at t = 0, everything on the straight top runs (closed form)
     x0 = p["chain_start_x"]
     pg = np.array([x0, rg])
@@ -241,6 +238,24 @@ def _bird_mass(p) -> float:
     return p["body_mass"] + p["foot_mass"] + p["shank_mass"] + p["thigh_mass"]
 
 
+@functools.lru_cache(maxsize=64)
+def _track(ex: float, ey: float, run: float) -> CompositePath:
+    """The track: straight top run, half ellipse, straight bottom run.  Cached: its arc-length
+    tables are the costly part of building a model, and a sweep over other parameters
+    reuses them (curves are not changed once built)."""
+    return CompositePath([Line((-run, ey), (0.0, ey)),
+                          EllipticalArc((0.0, 0.0), ex, ey, math.pi / 2, -math.pi),
+                          Line((0.0, -ey), (-run, -ey))])
+
+
+@functools.lru_cache(maxsize=64)
+def _chain_path(rg: float, run: float) -> CompositePath:
+    """The chain pin's path: straight run, gear circle, straight run (cached like the track)."""
+    return CompositePath([Line((-run, rg), (0.0, rg)),
+                          CircularArc((0.0, 0.0), rg, math.pi / 2, -math.pi),
+                          Line((0.0, -rg), (-run, -rg))])
+
+
 def _check_geometry(p) -> None:
     """Designs that cannot be built, named by their parameters, before any run."""
     ex, ey, rg, d1 = p["e_x"], p["e_y"], p["r_g"], p["d1"]
@@ -260,10 +275,10 @@ def _check_geometry(p) -> None:
             f"the trolley's roller span d2 + d3 = {(d2 + d3) * 1e3:.4g} mm does not fit the "
             f"turn: it must be < 2 e_y = {2 * ey * 1e3:.4g} mm")
     # distance between chain path and track along the turn must stay within the link length
+    # (a point of the half ellipse lies within the gear half circle's angular range, so its
+    # distance to it is ||p| - r_g|)
     u = np.linspace(-math.pi / 2, math.pi / 2, 721)
-    track_pts = np.column_stack([ex * np.cos(u), ey * np.sin(u)])
-    chain_pts = np.column_stack([rg * np.cos(u), rg * np.sin(u)])
-    gap = np.min(np.linalg.norm(track_pts[:, None, :] - chain_pts[None, ::8, :], axis=2), axis=1)
+    gap = np.abs(np.hypot(ex * np.cos(u), ey * np.sin(u)) - rg)
     if gap.max() >= d1 - 1e-4:
         raise GeometryError(
             f"link_length d1 = {d1 * 1e3:.4g} mm cannot reach the chain in the turn: the track "
