@@ -500,9 +500,9 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
     nq = compiled.n_coordinates
     if not np.all(np.isfinite(y[:2 * nq])):
         return ""
-    J, _, _, row_con = _rows(compiled, data, work, t, y[:nq], y[nq:2 * nq])
-    if J.shape[0] == 0:
-        return ""
+    J, phi, _, row_con = _rows(compiled, data, work, t, y[:nq], y[nq:2 * nq])
+    if J.shape[0] == 0 or np.abs(phi).max() > 1e-6:
+        return ""  # off the constraints (a projection gave up): no reliable diagnosis
     scale = np.linalg.norm(J, axis=1, keepdims=True)
     u, sv, _ = np.linalg.svd(J / np.where(scale > 0, scale, 1.0))
     if sv.size < J.shape[0]:
