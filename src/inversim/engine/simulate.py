@@ -204,9 +204,11 @@ def simulate(
     stop_i = 0
     h = step if step is not None else 0.0
     status, message = "success", f"reached t_end = {t_end} s"
+    if driver.unsettled:
+        status, message = "failed", driver.unsettled
     n_events = 0
     ignore_before = -math.inf
-    while True:
+    while status == "success":
         target = stops[stop_i]
         code, t, h_next, g_hit, eval_pos, rec_pos = integrate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
@@ -235,6 +237,9 @@ def simulate(
                     f"(chattering contact?) by t = {t:.9g} s"
                 break
             terminal = driver.handle(int(g_hit), t, y)
+            if driver.unsettled:
+                status, message = "failed", driver.unsettled
+                break
             out_index = eval_pos if not record_steps else rec_pos - 1
             if record_steps:
                 # the point at the event belongs to the old mode; repeat it for the new one
@@ -293,6 +298,7 @@ class _Driver:
         self.lam_tol = 1e-10 * scale
         self.tol = tol
         self.rest_velocity = rest_velocity
+        self.unsettled: str | None = None  # why settle() failed, if it did
         self.nq = compiled.n_coordinates
 
     def kinetic(self, y) -> float:
@@ -433,6 +439,14 @@ class _Driver:
                         d.slip_sign[c] = 1.0 if lam_t > 0 else -1.0
             if not changed:
                 return
+        # Gaps found shut that then pull when closed, again and again: the active rows are
+        # (nearly) singular there, so no consistent mode exists at this state.
+        at_t = [e for e in self.events if e.time == t and e.kind in ("closed", "released")]
+        names = ", ".join(dict.fromkeys(e.element for e in at_t))
+        self.unsettled = (
+            f"the mode could not be made consistent at t = {t:.9g} s: {names} kept closing "
+            f"shut and releasing with a pulling multiplier ({len(at_t)} times), a singular "
+            "contact configuration (e.g. several limits of a stretched leg at once)")
 
     def handle(self, g: int, t: float, y) -> bool:
         """Apply the reset of guard ``g``; returns whether the run stops."""
