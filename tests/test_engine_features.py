@@ -230,6 +230,19 @@ def test_bouncing_ball_comes_to_rest_instead_of_zeno():
         simulate(s, 0.1, rest_velocity=-1.0)
 
 
+def test_a_mode_that_cannot_be_settled_stops_the_run_naming_the_constraint():
+    # a ball pinned 1 cm below a floor, gravity upwards: the floor is shut, but closed it
+    # would have to pull; no consistent mode exists, and the run says so instead of going on
+    s = System(gravity=(0.0, G))
+    ball = s.add_body("ball", 1.0, 1e-3, (0.0, -0.01))
+    s.add_revolute("pin", s.ground, (0.0, -0.01), ball, (0.0, 0.0))
+    s.add_point_on_curve("floor", ball, (0.0, 0.0), Line((-1.0, 0.0), (1.0, 0.0)),
+                         unilateral=True, initially_active=False, max_distance=1.0)
+    result = simulate(s, 0.1, assemble=False)
+    assert result.status == "failed"
+    assert "could not be made consistent at t = 0 s: floor kept closing" in result.message
+
+
 def test_disc_slides_off_the_end_of_a_segment():
     # frictionless disc on an incline from rest: s(t) = g sin(a) t^2 / 2 along it; the contact
     # releases when the support point reaches the segment's end, then free flight
