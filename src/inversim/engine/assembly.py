@@ -74,15 +74,21 @@ def _rows(compiled, data, work, t, q, qd):
     return J[:m], phi[:m], phit[:m], row_con[:m]
 
 
+def normalized_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``u`` (all left singular vectors) and the singular values of ``J`` with its rows
+    scaled to unit length, so that rows of different units compare."""
+    scale = np.linalg.norm(J, axis=1, keepdims=True)
+    u, s, _ = np.linalg.svd(J / np.where(scale > 0, scale, 1.0), full_matrices=True)
+    return u, s
+
+
 def dependent_constraints(compiled, J: np.ndarray, row_con: np.ndarray,
                           tol: float = 1e-9) -> list[str]:
     """Names of the constraints whose rows take part in a linear dependence of ``J``."""
     if J.shape[0] == 0:
         return []
-    scale = np.linalg.norm(J, axis=1, keepdims=True)
-    Jn = J / np.where(scale > 0, scale, 1.0)
-    u, s, _ = np.linalg.svd(Jn, full_matrices=True)
-    null = u[:, s.size:] if s.size < Jn.shape[0] else np.zeros((Jn.shape[0], 0))
+    u, s = normalized_svd(J)
+    null = u[:, s.size:] if s.size < J.shape[0] else np.zeros((J.shape[0], 0))
     small = u[:, : s.size][:, s <= tol * max(s.max(initial=0.0), 1.0)]
     basis = np.hstack([null, small])
     if basis.shape[1] == 0:

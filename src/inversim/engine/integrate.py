@@ -224,6 +224,8 @@ def integrate(
     # integral part damps the step-size oscillation of a stability-limited step
     beta = 0.04 if error_order >= 4 else 0.0
     exponent = 1.0 / error_order - 0.75 * beta
+    # first same as last: the last stage is at c = 1 with b = a, so it is f at the step's end
+    fsal = adaptive and c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]
     safety = 0.9
     err_old = 1e-4
     step_rejected = False
@@ -271,14 +273,12 @@ def integrate(
                 return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
             factor = 1.0
         t_new = t_end if last else t + h
-        if adaptive:
-            # derivative at the end of the step (FSAL if the last stage is at c = 1 with b = a)
-            if c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
-                for i in range(n):
-                    f1[i] = K[ns - 1, i]
-            else:
-                rhs(model, data, work, t_new, y_new, f1)
-                counters[2] += 1
+        if fsal:
+            for i in range(n):
+                f1[i] = K[ns - 1, i]
+        elif adaptive:
+            rhs(model, data, work, t_new, y_new, f1)  # derivative at the end of the step
+            counters[2] += 1
         else:
             # a fixed step drifts off the constraints by far more than round-off (no error
             # control): project its end first, so that one right-hand side there is both the
@@ -341,7 +341,7 @@ def integrate(
                     h_event = max(h_before - back, 0.5 * h_before)
                     back *= 100.0
                 t_at = t + h_event
-                if adaptive and c_[ns - 1] == 1.0 and a_[ns - 1, 0] == b_[0]:
+                if fsal:
                     for i in range(n):
                         f1[i] = K[ns - 1, i]
                 else:

@@ -18,7 +18,6 @@ from .dynamics import evaluate_constraint_entry as evaluate_constraint
 from .dynamics import row_velocity_entry as row_velocity
 from .events import first_shut_gap
 from .events import guard_values_entry as guard_values
-from .forces import KIND_ID as FORCE_KIND_ID
 from .integrate import (
     N_EXTRA,
     STATUS_EVENT,
@@ -192,7 +191,7 @@ def simulate(
         rec_y[0] = y
     rec_pos = 1 if record_steps else 0
     eval_pos = 0
-    _engage_stops(compiled, data, y)
+    data.frc_state[:] = compiled.force_modes(y)  # stops the initial state penetrates
     segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy(),
                  data.frc_state.copy())]
     guard_values(model, data, work, t, y, g_prev)
@@ -509,7 +508,7 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
     """Why a run may have stalled: the active rows nearly dependent at ``(t, y)`` (a toggle
     or dead-centre position, a limb stretched straight), as text naming the constraints
     whose rows make up the near-dependence; empty if the rows are well conditioned."""
-    from .assembly import _rows
+    from .assembly import _rows, normalized_svd
 
     nq = compiled.n_coordinates
     if not np.all(np.isfinite(y[:2 * nq])):
@@ -517,8 +516,7 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
     J, phi, _, row_con = _rows(compiled, data, work, t, y[:nq], y[nq:2 * nq])
     if J.shape[0] == 0 or np.abs(phi).max() > 1e-6:
         return ""  # off the constraints (a projection gave up): no reliable diagnosis
-    scale = np.linalg.norm(J, axis=1, keepdims=True)
-    u, sv, _ = np.linalg.svd(J / np.where(scale > 0, scale, 1.0))
+    u, sv = normalized_svd(J)
     if sv.size < J.shape[0]:
         ratio, vector = 0.0, u[:, sv.size]
     else:
@@ -530,17 +528,6 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
     return (f"; the configuration is near-singular there (smallest relative singular value of "
             f"the constraint Jacobian {ratio:.1e}; nearly dependent: {names}), e.g. a linkage "
             "at a toggle (dead-centre) position")
-
-
-def _engage_stops(compiled, data, y) -> None:
-    """Compliant joint stops start engaged where the initial state penetrates them."""
-    model = compiled.model
-    stop = FORCE_KIND_ID["rotational_stop"]
-    for f in np.nonzero(model.frc_kind == stop)[0]:
-        bb, ba = (int(i) for i in model.frc_int[f, :2])
-        rel = (y[3 * bb + 2] if bb >= 0 else 0.0) - (y[3 * ba + 2] if ba >= 0 else 0.0)
-        data.frc_state[f] = 1.0 if model.frc_float[f, 1] * (rel - model.frc_float[f, 0]) < 0 \
-            else 0.0
 
 
 def _arm_open_gaps(model, data, g_prev) -> None:

@@ -705,7 +705,6 @@ class CompiledSystem:
         frc_kind = np.zeros(nf, dtype=np.int64)
         frc_int = np.zeros((nf, INT_WIDTH), dtype=np.int64)
         frc_float = np.zeros((nf, FLOAT_WIDTH))
-        self.initial_force_state = np.zeros(max(nf, 1))
         for k, e in enumerate(forces):
             ints = list(e.ints)
             if e.kind == "applied_load":
@@ -717,9 +716,6 @@ class CompiledSystem:
             frc_float[k, : len(e.floats)] = e.floats
             if e.kind == "rotational_stop":
                 guards.append(Guard(e.name, GUARD_STOP, k, 0.0, 0, False, e.name))
-                angle = [system.bodies[i].angle if i >= 0 else 0.0 for i in e.ints[:2]]
-                engaged = e.floats[1] * (angle[0] - angle[1] - e.floats[0]) < 0.0
-                self.initial_force_state[k] = 1.0 if engaged else 0.0
         guards += system.guards
         self.guards = guards
         blob = np.concatenate(blob_parts) if blob_parts else np.zeros(1)
@@ -762,7 +758,19 @@ class CompiledSystem:
         """Fresh mode flags and warm starts (the initial ones)."""
         return Data(active=self.initial_active.copy(), con_state=self.initial_state.copy(),
                     slip_sign=np.zeros_like(self.initial_state),
-                    frc_state=self.initial_force_state.copy())
+                    frc_state=self.force_modes(self.q0))
+
+    def force_modes(self, q) -> np.ndarray:
+        """The force elements' modes (``Data.frc_state``) at coordinates ``q``: 1 for a
+        compliant joint stop that ``q`` penetrates, else 0."""
+        model = self.model
+        modes = np.zeros(max(model.frc_kind.shape[0], 1))
+        for f in np.nonzero(model.frc_kind == FORCE_KIND_ID["rotational_stop"])[0]:
+            bb, ba = (int(i) for i in model.frc_int[f, :2])
+            rel = (q[3 * bb + 2] if bb >= 0 else 0.0) - (q[3 * ba + 2] if ba >= 0 else 0.0)
+            if model.frc_float[f, 1] * (rel - model.frc_float[f, 0]) < 0.0:
+                modes[f] = 1.0
+        return modes
 
     def element(self, name: str) -> Element:
         try:
