@@ -22,6 +22,7 @@ from inversim.engine.curves import (
     Line,
     Spline,
     curve_closest,
+    curve_closest_point,
     curve_eval,
     curve_length,
     curve_segment,
@@ -424,6 +425,27 @@ def test_closest_warm_start_across_joins():
             px, py = track.position(s_target) + offset * track.normal(s_target)
             s = curve_closest(blob, px, py, guess)
             assert s == pytest.approx(reference_closest(px, py), abs=1e-13)
+
+
+def test_closest_point_on_the_ellipse_by_its_own_parameter():
+    """The fast path (Newton on the ellipse's parameter, arc length computed once) gives the
+    same foot point, tangent and curvature as the independent reference, also from warm
+    starts on the neighbouring straight runs."""
+    track = reference_track()
+    blob = track.compile()
+    rng = np.random.default_rng(11)
+    s_true = np.concatenate([rng.uniform(RUN - 0.01, track.breakpoints[1] + 0.01, 80),
+                             [RUN + 1e-9, track.breakpoints[1] - 1e-9]])
+    offsets = rng.uniform(-0.02, 0.02, s_true.size)
+    points = track.position(s_true) + offsets[:, None] * track.normal(s_true)
+    guesses = s_true + rng.uniform(-0.01, 0.01, s_true.size)
+    for (px, py), guess in zip(points, guesses, strict=True):
+        s, x, y, tx, ty, kappa = curve_closest_point(blob, px, py, guess)
+        expected = reference_closest(px, py)
+        assert s == pytest.approx(expected, abs=1e-13)
+        np.testing.assert_allclose([x, y, tx, ty], np.concatenate(
+            [track.position(expected), track.tangent(expected)]), atol=1e-13)
+        assert kappa == pytest.approx(float(track.curvature(expected)), rel=1e-11, abs=1e-12)
 
 
 def test_closest_recovers_from_a_bad_guess_and_handles_ends():

@@ -355,6 +355,38 @@ def test_driven_point_along_composite_path_stops_on_joins():
         -(0.5**2 / 0.1) * expected[on_arc, 1] / 0.1 + 9.81), rtol=1e-8)
 
 
+def test_switches_cost_few_rejected_steps():
+    """A step across a switch of the law (a curve join under a sliding point, a driven point
+    passing a join) has an error estimate that no step length fixes; the integrator must find
+    the switch instead of shrinking the step into it (that cost 40-50 rejected steps here)."""
+    from inversim.engine import CircularArc, EllipticalArc
+
+    track = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
+                           EllipticalArc((0.0, 0.0), 0.08, 0.1, math.pi / 2, -math.pi),
+                           Line((0.0, -0.1), (-0.2, -0.1))])
+    s = System(gravity=(0.0, 0.0))
+    bead = s.add_body("bead", 0.5, 1e-3, (-0.2, 0.1), velocity=(0.4, 0.0))
+    s.add_point_on_curve("track", bead, (0.0, 0.0), track)
+    result = simulate(s, 2.0, rtol=1e-7, atol=1e-9)
+    assert result.status == "success"
+    assert result.counters["rejected_steps"] <= 8
+    # no force along the track: constant speed, so the joins are passed at s / v
+    joins = [e.time for e in result.events if e.kind == "curve_join"]
+    np.testing.assert_allclose(joins, np.asarray(track.breakpoints) / 0.4, atol=1e-7)
+
+    path = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
+                          CircularArc((0.0, 0.0), 0.1, math.pi / 2, -math.pi),
+                          Line((0.0, -0.1), (-0.2, -0.1))])
+    s = System()
+    cart = s.add_body("cart", 1.0, 0.01, (-0.2, 0.1), velocity=(0.5, 0.0))
+    s.add_driven_point("chain", cart, (0.0, 0.0), path, speed=0.5)
+    result = simulate(s, 1.2, t_eval=np.linspace(0.0, 1.2, 61), rtol=1e-7, atol=1e-9)
+    assert result.counters["rejected_steps"] <= 5
+    expected = path.position(0.5 * result.t)
+    xy = np.column_stack([result.coordinate("cart.x"), result.coordinate("cart.y")])
+    assert np.abs(xy - expected).max() < 1e-9
+
+
 def test_result_tables_and_atomic_export(tmp_path):
     s, _ = pendulum(angle=-math.pi / 2 + 1.0)
     result = simulate(s, 0.5, t_eval=np.linspace(0, 0.5, 11))

@@ -99,6 +99,7 @@ __all__ = [
     "curve_segment",
     "curve_length",
     "curve_closest",
+    "curve_closest_point",
     "LINE",
     "CIRCULAR_ARC",
     "ELLIPTICAL_ARC",
@@ -550,6 +551,92 @@ def curve_closest(blob, px, py, s_guess):
             if abs(step) <= tolerance:
                 return s
     return _coarse_closest(blob, px, py, tolerance)
+
+
+@kernel
+def _ellipse_closest(blob, index, px, py, s_local, tolerance):
+    """Nearest point of the elliptic segment ``index`` to ``(px, py)`` by Newton on its
+    parameter (closed-form derivatives, no arc-length inversion per iteration), from the
+    parameter at arc length ``s_local``.  Returns ``(ok, s_local, x, y, tx, ty, kappa)``;
+    ``ok`` is False if the foot point is not inside the segment or Newton did not settle."""
+    r = HEADER_SIZE + index * RECORD_SIZE
+    p = r + 3
+    n = int(blob[p])
+    table = int(blob[p + 1])
+    cx, cy = blob[p + 2], blob[p + 3]
+    a, b = blob[p + 4], blob[p + 5]
+    u0, direction = blob[p + 6], blob[p + 7]
+    # start: the cubic Hermite interpolant of v(s) on the knot interval (as in the inversion)
+    j = _find_knot(blob, table + n, n, s_local)
+    v0 = blob[table + j]
+    v1 = blob[table + j + 1]
+    length0 = blob[table + n + j]
+    interval_length = blob[table + n + j + 1] - length0
+    rr = min(max((s_local - length0) / interval_length, 0.0), 1.0)
+    r2 = rr * rr
+    r3 = r2 * rr
+    v = ((2.0 * r3 - 3.0 * r2 + 1.0) * v0
+         + (r3 - 2.0 * r2 + rr) * interval_length / blob[table + 2 * n + j]
+         + (3.0 * r2 - 2.0 * r3) * v1
+         + (r3 - r2) * interval_length / blob[table + 2 * n + j + 1])
+    v_end = blob[table + n - 1]
+    converged = False
+    cu = su = 0.0
+    for _ in range(10):
+        u = u0 + direction * v
+        cu = math.cos(u)
+        su = math.sin(u)
+        dx = px - (cx + a * cu)
+        dy = py - (cy + b * su)
+        tx = -direction * a * su  # dC/dv
+        ty = direction * b * cu
+        f = tx * dx + ty * dy
+        fp = -a * cu * dx - b * su * dy - (tx * tx + ty * ty)
+        if not fp < 0.0:
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        step = -f / fp
+        v += step
+        if abs(step) * math.sqrt(tx * tx + ty * ty) <= tolerance:
+            converged = True
+            break
+    if not converged or v < 0.0 or v > v_end:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    u = u0 + direction * v
+    cu = math.cos(u)
+    su = math.sin(u)
+    dx = -direction * a * su
+    dy = direction * b * cu
+    ddx = -a * cu
+    ddy = -b * su
+    speed = math.sqrt(dx * dx + dy * dy)
+    j = _find_knot(blob, table, n, v)
+    s_local = blob[table + n + j] + _partial_length(blob, p, ELLIPTICAL_ARC, j, blob[table + j],
+                                                    v)
+    return (True, s_local, cx + a * cu, cy + b * su, dx / speed, dy / speed,
+            (dx * ddy - dy * ddx) / (speed * speed * speed))
+
+
+@kernel
+def curve_closest_point(blob, px, py, s_guess):
+    """:func:`curve_closest` and :func:`curve_eval` there in one:
+    ``(s, x, y, tx, ty, kappa)`` of the curve point nearest to ``(px, py)``.
+
+    Where the warm start lies on an elliptic arc and the foot point stays on it, Newton runs
+    on the ellipse's own parameter and the arc length is computed once at the end, instead of
+    inverting the arc length at every iteration (five times cheaper).
+    """
+    length = blob[1]
+    if blob[2] == 0.0 and 0.0 <= s_guess <= length:
+        index = _find_segment(blob, s_guess)
+        r = HEADER_SIZE + index * RECORD_SIZE
+        if int(blob[r]) == ELLIPTICAL_ARC:
+            ok, s_local, x, y, tx, ty, kappa = _ellipse_closest(
+                blob, index, px, py, s_guess - blob[r + 1], 1e-9 * length)
+            if ok:
+                return blob[r + 1] + s_local, x, y, tx, ty, kappa
+    s = curve_closest(blob, px, py, s_guess)
+    x, y, tx, ty, kappa = curve_eval(blob, s)
+    return s, x, y, tx, ty, kappa
 
 
 @kernel

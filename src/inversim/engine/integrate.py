@@ -179,12 +179,111 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
     return a, b
 
 
+@kernel
+def _error_norm(K, e_, y, y_new, h, rtol, atol, n_err):
+    """RMS of the embedded error estimate over ``q`` and ``qd``, scaled by the tolerances.
+    The work integrals are quadratures that ride along: starting from zero, they would
+    otherwise dictate the step at ``atol``."""
+    ns = K.shape[0]
+    err = 0.0
+    for i in range(n_err):
+        acc = 0.0
+        for s in range(ns):
+            acc += e_[s] * K[s, i]
+        sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
+        err += (h * acc / sc) ** 2
+    return math.sqrt(err / n_err)
+
+
+@kernel
+def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_first, g_lo,
+                      h_hi, g_hi, K, y_stage, y_new, counters, rtol, atol, n_err, tol_t,
+                      adaptive, far_known, out):
+    """The step from ``(t, y)`` that ends just before guard ``g`` crosses: Illinois root
+    finding on the step's length, the guard evaluated at the end of the step recomputed for
+    each trial length, from the bracket ``[0, h_hi]`` (values ``g_lo``, ``g_hi``; ``pre``
+    the guard's sign before the crossing) and the first trial ``h_first``.
+
+    A trial beyond the crossing has stages past it (its value is an estimate; it is only
+    used to narrow the bracket).  Leaves the step of length ``out[0]`` (the bracket's near
+    end, where the guard is still on the side ``pre``) in ``K`` and ``y_new`` (unless that
+    length is 0), ``out[1]`` the far end, ``out[2:4]`` the guard at both; returns the error
+    norm of the near step, or its error alone if that is > 1 (the caller rejects it).
+    Unless ``far_known``, the far end ``h_hi`` is an estimate (from a rejected step) that no
+    trial has confirmed until one lands past the crossing; if none does, the guard is tried
+    at ``h_hi`` itself, and if it has not crossed there either, ``out[1]`` is -1: there is no
+    crossing within ``h_hi`` and the step of ``out[0] = h_hi`` is an ordinary one.
+    """
+    h_lo = 0.0
+    g_lo_true, g_hi_true = g_lo, g_hi
+    fa, fb = g_lo, g_hi  # Illinois: the retained end's value is halved
+    hk = h_first if 0.0 < h_first < h_hi else 0.5 * h_hi
+    last_eval = -1.0
+    err_lo = 0.0
+    side = 0
+    for it in range(60):
+        _stages(model, data, work, c_, a_, b_, t, y, f0, hk, K, y_stage, y_new, counters)
+        gk = guard_single(model, data, work, g, t + hk, y_new)
+        last_eval = hk
+        if gk * pre > 0.0:
+            ek = _error_norm(K, e_, y, y_new, hk, rtol, atol, n_err) if adaptive else 0.0
+            if ek > 1.0:
+                out[0] = hk
+                return ek
+            if hk == h_hi:  # the estimated far end has not crossed: no crossing here
+                out[0] = hk
+                out[1] = -1.0
+                return ek
+            h_lo, g_lo_true, fa, err_lo = hk, gk, gk, ek
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        else:
+            h_hi, g_hi_true, fb = hk, gk, gk
+            far_known = True
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        if h_hi - h_lo <= tol_t:
+            if far_known or side == -1 or hk == h_hi:
+                break
+            far_known = True  # try the far end itself once
+            hk = h_hi
+            continue
+        hk = h_lo + (h_hi - h_lo) * fa / (fa - fb) if fa != fb else 0.5 * (h_lo + h_hi)
+        if not (h_lo < hk < h_hi) or it % 8 == 7:
+            hk = 0.5 * (h_lo + h_hi)
+    if last_eval != h_lo and h_lo > 0.0:
+        _stages(model, data, work, c_, a_, b_, t, y, f0, h_lo, K, y_stage, y_new, counters)
+    out[0] = h_lo
+    out[1] = h_hi
+    out[2] = g_lo_true
+    out[3] = g_hi_true
+    return err_lo
+
+
+@kernel
+def _other_crossing(model, data, work, g_event, t, h, y, y_new, f0, f1, K, p_, g_prev, g_end,
+                    ytmp, ignore_before):
+    """Whether a guard other than ``g_event`` crosses on the step ``(t, y) -> y_new`` of
+    length ``h`` (the last right-hand side was at its end)."""
+    ng = model.guard_kind.shape[0]
+    guard_values(model, data, work, t + h, y_new, g_end, True)
+    for g in range(ng):
+        if g != g_event and crossed(model.guard_direction[g], g_prev[g], g_end[g]):
+            tl, _ = locate(model, data, work, g, model.guard_direction[g], t, h, y, y_new, f0,
+                           f1, K, p_, g_prev[g], g_end[g], ytmp)
+            if t + tl * h > ignore_before:
+                return True
+    return False
+
+
 @entry
 def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
     t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
-    counters, stats, g_prev, ignore_before,
+    counters, stats, g_prev, ignore_before, cross_end,
 ):
     """Integrate in place from ``t0`` towards ``t_end``.
 
@@ -208,6 +307,7 @@ def integrate(
     f1 = np.empty(n)
     ytmp = np.empty(n)
     g_new = np.empty(max(ng, 1))
+    bracket = np.empty(4)
     t = t0
     rhs(model, data, work, t, y, f0)
     counters[2] += 1
@@ -229,6 +329,17 @@ def integrate(
     safety = 0.9
     err_old = 1e-4
     step_rejected = False
+    factor = 1.0
+    rescue = True  # a rejected step may go to the event location (see below)
+    # A stop at a switch of the law in time (a driven point passing a curve join, a profile
+    # knot): a stage exactly at it may see either side, so end just before it and step across
+    # (as at an event), and restart past it.
+    t_stop = t_end
+    if cross_end:
+        t_stop = t_end - (1e-11 + 1e-14 * abs(t_end))
+        if t_stop <= t0:
+            t_stop = t0
+    h_wanted = h
     while True:
         if counters[0] >= max_steps:
             return STATUS_MAX_STEPS, t, h, -1, eval_pos, rec_pos
@@ -236,43 +347,44 @@ def integrate(
             return STATUS_RECORD_FULL, t, h, -1, eval_pos, rec_pos
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         last = False
-        if t + h >= t_end - min_step:
-            h = t_end - t
+        if t_stop <= t:
+            last = True
+            break
+        if t + h >= t_stop - min_step:
+            h_wanted = h
+            h = t_stop - t
             last = True
         if h < min_step:
             return STATUS_STEP_TOO_SMALL, t, h, -1, eval_pos, rec_pos
         finite = _stages(model, data, work, c_, a_, b_, t, y, f0, h, K, y_stage, y_new,
                          counters)
+        if not adaptive and not finite:
+            return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
+        err = 0.0
+        factor = 1.0
         if adaptive:
-            # the error norm covers q and qd; the work integrals are quadratures that ride
-            # along (starting from zero they would otherwise dictate the step at atol)
-            err = 0.0
-            for i in range(n_err):
-                acc = 0.0
-                for s in range(ns):
-                    acc += e_[s] * K[s, i]
-                sc = atol + rtol * max(abs(y[i]), abs(y_new[i]))
-                err += (h * acc / sc) ** 2
-            err = math.sqrt(err / n_err) if finite else 1e10
-            if err > 1.0:
-                factor = max(0.2, safety * err ** -exponent)
-                h *= factor
-                counters[1] += 1
-                step_rejected = True
-                continue
-            if err == 0.0:
-                factor = 10.0
-            else:
-                factor = min(10.0, max(0.2, safety * err ** -exponent * err_old ** beta))
-            err_old = max(err, 1e-4)
-            if step_rejected:
-                factor = min(1.0, factor)
-            step_rejected = False
-        else:
-            if not finite:
-                return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
-            factor = 1.0
-        t_new = t_end if last else t + h
+            err = _error_norm(K, e_, y, y_new, h, rtol, atol, n_err) if finite else 1e10
+            if err <= 1.0:
+                if err == 0.0:
+                    factor = 10.0
+                else:
+                    factor = min(10.0, max(0.2, safety * err ** -exponent * err_old ** beta))
+                err_old = max(err, 1e-4)
+                if step_rejected:
+                    factor = min(1.0, factor)
+        accurate = err <= 1.0
+        # A step rejected by its error estimate may straddle a guard that marks a switch of
+        # the law (a curve join's curvature, a stop's damping): its stages past the switch
+        # make the estimate large however short the step, so that shrinking it alone closes
+        # in on the switch in a long cascade of rejections.  Such a step still brackets the
+        # crossing: it goes to the event location below, which recomputes it to end there.
+        watch = ng > 0 and finite and (accurate or rescue)
+        if not accurate and not watch:
+            h *= max(0.2, safety * err ** -exponent)
+            counters[1] += 1
+            step_rejected = True
+            continue
+        t_new = t_stop if last else t + h
         if fsal:
             for i in range(n):
                 f1[i] = K[ns - 1, i]
@@ -295,7 +407,7 @@ def integrate(
         theta_event = 2.0
         theta_before = 2.0  # the event's bracket: its guard has not yet crossed here
         rows_ready = adaptive  # work holds the rows of the right-hand side at (t_new, y_new)
-        if ng > 0:
+        if watch:
             # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
             guard_values(model, data, work, t_new, y_new, g_new, True)
             for g in range(ng):
@@ -309,71 +421,93 @@ def integrate(
                         theta_event = tr
                         theta_before = tl
                         event_g = g
+        if not accurate and event_g < 0:
+            h *= max(0.2, safety * err ** -exponent)
+            counters[1] += 1
+            step_rejected = True
+            continue
         if event_g >= 0:
-            # the state just before the crossing (within the location tolerance), so that no
-            # stage of the step recomputed below reaches past it
-            t_hit = t + theta_before * h
-            # this step ran past the event: where the guard marks a switch of the law (a
-            # curve join's curvature, a stop's damping), its stages beyond it spoil the
-            # continuous extension there, and the work integrals (outside the error norm)
-            # keep that error; so take the state at the event from the step recomputed up
-            # to it, all of whose stages lie before it (a stage at c = 1 just past a join
-            # cost 1e-5 J of the inverter's energy balance at rtol 1e-7)
-            h_event = t_hit - t
+            # The state just before the crossing, from the step recomputed to end there, all
+            # of whose stages lie before it: where the guard marks a switch of the law, this
+            # step's stages beyond it spoil its continuous extension there, and the work
+            # integrals (outside the error norm) keep that error (a stage at c = 1 just past
+            # a join cost 1e-5 J of the inverter's energy balance at rtol 1e-7).  The step's
+            # length is found by root finding on the guard at its end, started from the
+            # crossing on this step's extension (exact for an accurate step, an estimate
+            # for a rejected one).
+            pre = 1.0 if g_prev[event_g] > 0.0 else -1.0
+            dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+            g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
+            tol_t = 10.0 * EVENT_TIME_TOLERANCE + 4e-16 * abs(t)
+            err_event = _step_to_crossing(
+                model, data, work, c_, a_, b_, e_, event_g, pre, t, y, f0, theta_before * h,
+                g_prev[event_g], theta_event * h, g_right, K, y_stage, y_new, counters,
+                rtol, atol, n_err, tol_t, adaptive, accurate, bracket)
+            h_event = bracket[0]
+            if adaptive and err_event > 1.0:
+                # the step to the crossing is itself too long for the tolerance
+                h = bracket[0] * max(0.2, safety * err_event ** -exponent)
+                counters[1] += 1
+                step_rejected = True
+                continue
+            if bracket[1] < 0.0:
+                # the rejected step's crossing was not there: take the accurate step that
+                # showed it as an ordinary one
+                h = h_event
+                rescue = False
+                continue
+            t_at = t + h_event
             if h_event > 0.0:
-                # The crossing located on this step's extension is only as good as that
-                # extension near the switch, so the recomputed step can still end past it:
-                # then end it earlier (by 1e-12 h, 1e-10 h, ...) until its own guard value is
-                # on the side the guard started from.
-                pre = 1.0 if g_prev[event_g] > 0.0 else -1.0
-                t_right = t + theta_event * h  # past the crossing on this step's extension
-                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
-                g_right = guard_single(model, data, work, event_g, t_right, ytmp)
-                h_before = h_event
-                back = 1e-12 * h_before
-                g_at = 0.0
-                for _ in range(8):
-                    _stages(model, data, work, c_, a_, b_, t, y, f0, h_event, K, y_stage,
-                            y_new, counters)
-                    g_at = guard_single(model, data, work, event_g, t + h_event, y_new)
-                    if g_at * pre > 0.0:
-                        break
-                    h_event = max(h_before - back, 0.5 * h_before)
-                    back *= 100.0
-                t_at = t + h_event
                 if fsal:
                     for i in range(n):
                         f1[i] = K[ns - 1, i]
                 else:
                     rhs(model, data, work, t_at, y_new, f1)
                     counters[2] += 1
+                if _other_crossing(model, data, work, event_g, t, h_event, y, y_new, f0, f1, K,
+                                   p_, g_prev, g_new, ytmp, ignore_before):
+                    # another guard crossed first (the rejected step's extension put them in
+                    # the wrong order): retake this shorter, accurate step and locate again
+                    h = h_event
+                    rescue = False
+                    continue
                 while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
                     theta = (t_eval[eval_pos] - t) / h_event
                     dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
                     out_y[eval_pos, :] = ytmp
                     eval_pos += 1
-                # Then step across the switch, to the crossing estimated between this state
-                # and the far side, plus 10 ps (first order: the error is (that time)^2 times
-                # the rate of f before the switch, and 10 ps times its jump after it), so
-                # that the restart, whose first stage is the derivative there, already sees
-                # the law after the switch.
-                t_star = t_at
-                if g_at * pre > 0.0 and g_right != g_at and t_right > t_at:
-                    t_star = t_at + (t_right - t_at) * g_at / (g_at - g_right)
-                across = (t_star - t_at) + 1e-11 + 1e-14 * abs(t)
-                t_hit = t_at + across
+            else:
                 for i in range(n):
-                    y[i] = y_new[i] + across * f1[i]
-                while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
-                    out_y[eval_pos, :] = y
-                    eval_pos += 1
+                    y_new[i] = y[i]
+                    f1[i] = f0[i]
+            # Then step across the switch, to the crossing estimated between this state and
+            # the far side, plus 10 ps (first order: the error is (that time)^2 times the
+            # rate of f before the switch, and 10 ps times its jump after it), so that the
+            # restart, whose first stage is the derivative there, already sees the law after
+            # the switch.
+            g_at = bracket[2]
+            t_right = t + bracket[1]
+            g_right = bracket[3]
+            t_star = t_at
+            if g_right != g_at and t_right > t_at:
+                t_star = t_at + (t_right - t_at) * g_at / (g_at - g_right)
+            across = (t_star - t_at) + 1e-11 + 1e-14 * abs(t)
+            t_hit = t_at + across
+            for i in range(n):
+                y[i] = y_new[i] + across * f1[i]
+            while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
+                out_y[eval_pos, :] = y
+                eval_pos += 1
             counters[0] += 1
             guard_values(model, data, work, t_hit, y, g_prev)
             if record_steps:
                 rec_t[rec_pos] = t_hit
                 rec_y[rec_pos, :] = y
                 rec_pos += 1
-            return STATUS_EVENT, t_hit, h * max(factor, 0.2), event_g, eval_pos, rec_pos
+            # restart with the step that reached the switch (a rejected one's length was the
+            # controller's choice before the switch spoilt its estimate)
+            h_next = h * max(factor, 0.2) if accurate else h
+            return STATUS_EVENT, t_hit, h_next, event_g, eval_pos, rec_pos
         # dense output on the user's grid
         while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_new:
             theta = (t_eval[eval_pos] - t) / h
@@ -404,7 +538,21 @@ def integrate(
             if adaptive:
                 h = min(h * factor, max_step)
             return STATUS_RANK_CHANGE, t, h, -1, eval_pos, rec_pos
+        step_rejected = False
+        rescue = True
         if last:
-            return STATUS_DONE, t, h, -1, eval_pos, rec_pos
+            break
         if adaptive:
             h = min(h * factor, max_step)
+    # t_stop reached
+    if adaptive:
+        h = min(max(h * factor, h_wanted), max_step)  # the clipped last step says little
+    if cross_end and t < t_end:
+        t_past = t_end + (t_end - t)
+        for i in range(n):
+            y[i] += (t_past - t) * f0[i]
+        while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_past:
+            out_y[eval_pos, :] = y
+            eval_pos += 1
+        t = t_past
+    return STATUS_DONE, t, h, -1, eval_pos, rec_pos

@@ -213,7 +213,7 @@ def simulate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
             t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
             t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
-            g_prev, ignore_before,
+            g_prev, ignore_before, stop_i < len(stops) - 1,
         )
         ignore_before = -math.inf
         if adaptive:

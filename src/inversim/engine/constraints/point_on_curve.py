@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from ..curves import curve_closest, curve_eval
+from ..curves import curve_closest_point
 from ..jit import kernel
 from ..kinematics import point, set_row
 
@@ -43,9 +43,8 @@ def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gam
     px, py = ca * wx + sa * wy, -sa * wx + ca * wy
     lvx, lvy = ca * wvx + sa * wvy, -sa * wvx + ca * wvy
     pdx, pdy = lvx + wa * py, lvy - wa * px
-    s = curve_closest(curve, px, py, state[c])
+    s, cx, cy, tx, ty, kappa = curve_closest_point(curve, px, py, state[c])
     state[c] = s
-    cx, cy, tx, ty, kappa = curve_eval(curve, s)
     nx, ny = -ty, tx
     g = nx * (px - cx) + ny * (py - cy)
     phi[r] = sigma * g
