@@ -31,7 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/sweep.py --json
 
 clean-cache:  # numba caches kernels per source file: clear after editing engine code
-	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+	find src benchmarks -name '*.nbi' -delete -o -name '*.nbc' -delete
 	rm -rf $${INVERSIM_CACHE_DIR:-$$HOME/.cache/inversim}
 
 clean: clean-cache

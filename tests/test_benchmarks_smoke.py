@@ -55,7 +55,7 @@ def test_kernels_quick_json():
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout)
     assert out["benchmark"] == "kernels" and out["machine"]["summary"]
-    assert set(out["models"]) == {"chain4", "inverter"}
+    assert set(out["models"]) == {"chain4", "inverter", "inverter_turn"}
     for name, entry in out["models"].items():
         keys = {"accelerations_s", "project_s"}
         if entry["guards"]:
