@@ -249,3 +249,28 @@ def test_fixed_step_methods_converge(method, kw):
     stages = {"rk4": 4, "dopri5": 7}[method]
     counters = result.counters
     assert counters["rhs_evaluations"] == stages * counters["steps"] + 1
+
+
+def test_tsit5_against_the_references_and_its_order():
+    """The second 5(4) pair (Tsitouras): the chain4 reference and the exact pendulum period
+    with error control, and fifth-order convergence with fixed steps."""
+    ref = chain4_ref.reference_values()
+    result = simulate(chain4.build(), 2.0, method="tsit5", rtol=1e-11, atol=1e-13)
+    assert result.status == "success"
+    assert np.linalg.norm(chain4.tip(result)[-1] - ref["tip_final"]) <= 1e-9
+    length, mass, amplitude = 1.0, 1.0, math.radians(150)
+    expected = pendulum.compound_exact_period(length / 2, mass * length**2 / 3, mass, amplitude)
+    result = simulate(bar_pendulum(length, mass, amplitude), 4.2 * expected, method="tsit5",
+                      rtol=1e-11, atol=1e-13)
+    turning = [e.time for e in result.events if e.element == "turning_point"]
+    assert len(turning) >= 8
+    assert np.allclose(2 * np.diff(turning), expected, rtol=0, atol=1e-8)
+    # an unconstrained harmonic oscillator (no projection to blur the order):
+    # x - 1 = 0.2 cos(2 t)
+    s = System(gravity=(0.0, 0.0))
+    body = s.add_body("m", 1.0, 1.0, (1.2, 0.0))
+    s.add_spring_damper("k", s.ground, (0.0, 0.0), body, (0.0, 0.0), stiffness=4.0,
+                        free_length=1.0)
+    errors = [abs(simulate(s, 3.0, method="tsit5", step=3.0 / n, t_eval=[3.0])
+                  .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in (80, 160)]
+    assert 2**5 / 1.3 < errors[0] / errors[1] < 2**5 * 1.3  # halving h: error / 32

@@ -79,7 +79,7 @@ def test_duplicate_names_and_bad_settings():
         s.add_revolute("pivot", s.ground, (0, 0), bar, "top")
     with pytest.raises(SimulationError, match=r"t_end = -1.0 s must be"):
         simulate(s, -1.0)
-    with pytest.raises(SimulationError, match=r"method = 'euler'; valid: dopri5, rk4"):
+    with pytest.raises(SimulationError, match=r"method = 'euler'; valid: dopri5, tsit5, rk4"):
         simulate(s, 1.0, method="euler")
     with pytest.raises(SimulationError, match=r"rtol = 0"):
         simulate(s, 1.0, rtol=0)

@@ -3,8 +3,9 @@
 Tracks, guides and cam outlines are built from :class:`Line`, :class:`CircularArc`,
 :class:`EllipticalArc` and :class:`Spline` segments, joined into a :class:`CompositePath`.
 Every curve compiles to a flat float64 array (the *blob*) that the numba functions
-:func:`curve_eval`, :func:`curve_segment`, :func:`curve_length` and :func:`curve_closest`
-read inside the compiled right-hand side, with no Python objects and no allocation.
+:func:`curve_eval`, :func:`curve_segment`, :func:`curve_length`, :func:`curve_closest` and
+:func:`curve_closest_point` read inside the compiled right-hand side, with no Python objects
+and no allocation.
 
 Conventions
 -----------

@@ -89,9 +89,10 @@ def simulate(
         End time, s.
     t_eval : array_like, optional
         Output times (within ``[t_start, t_end]``, increasing); by default every accepted step.
-    method : {"dopri5", "rk4"}
-        Dormand-Prince 5(4) with error control (``rtol``, ``atol``), or classical Runge-Kutta
-        with the fixed ``step``.  ``step`` with ``"dopri5"`` fixes its step too.
+    method : {"dopri5", "tsit5", "rk4"}
+        Dormand-Prince 5(4) or Tsitouras 5(4) with error control (``rtol``, ``atol``), or
+        classical Runge-Kutta with the fixed ``step``.  ``step`` with an adaptive method
+        fixes its step too.
     max_step : float
         Largest step, s (adaptive methods).
     assemble : bool
