@@ -825,17 +825,12 @@ def _times_at_arc_lengths(profile, targets: np.ndarray, horizon: float = 1e4) ->
 
 
 def _nearest_arc_length(curve: Curve, on: Body, world_point: np.ndarray) -> float:
-    local_pt = _to_local(on, world_point)
-    s = np.linspace(0.0, curve.length, 2001)
-    pts = curve.position(s)
-    k = int(np.argmin(np.sum((pts - local_pt) ** 2, axis=1)))
-    lo, hi = s[max(k - 1, 0)], s[min(k + 1, s.size - 1)]
-    from scipy.optimize import minimize_scalar
+    """Arc length of the curve point nearest to ``world_point`` (the global minimum: the
+    search without a warm start samples every segment first)."""
+    from .curves import curve_closest
 
-    res = minimize_scalar(lambda x: float(np.sum((curve.position(np.array([x]))[0] - local_pt)
-                                                 ** 2)), bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-13})
-    return float(res.x)
+    local_pt = _to_local(on, world_point)
+    return float(curve_closest(curve._blob, float(local_pt[0]), float(local_pt[1]), math.nan))
 
 
 def _to_local(on: Body, world: np.ndarray) -> np.ndarray:

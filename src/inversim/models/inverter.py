@@ -361,13 +361,24 @@ def prepare(params=None):
 
 @dataclass
 class Inversion:
-    """One inversion: parameters, engine result, time series and summary."""
+    """One inversion: parameters, engine result, time series and summary.
+
+    ``columns`` holds the time series as arrays; :attr:`series` is the same as a pandas
+    DataFrame, built on first use.
+    """
 
     params: ParameterSet
     model: InverterModel
     result: Any
-    series: Any
+    columns: dict[str, np.ndarray]
     summary: dict[str, Any]
+
+    @functools.cached_property
+    def series(self):
+        """The time series (one row per output time), a pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(self.columns)
 
     @property
     def status(self) -> str:
@@ -390,5 +401,5 @@ def run_inversion(params=None, *, prepared=None, t_eval=None) -> Inversion:
     except ModelError as exc:
         raise GeometryError(str(exc)) from None
     result.assembly = report
-    series, summary = series_and_summary(model, result)
-    return Inversion(p, model, result, series, summary)
+    columns, summary = series_and_summary(model, result)
+    return Inversion(p, model, result, columns, summary)

@@ -35,8 +35,9 @@ def _angle(result, body):
 
 
 def series_and_summary(model, result):
-    import pandas as pd
-
+    """The time series as a dict of column arrays (``Inversion.series`` makes the DataFrame
+    on first use: a sweep reads only the summary, and building the frame cost 2.7 ms of a
+    ~35 ms run) and the summary."""
     p = model.params
     comp = result.compiled
     t = result.t
@@ -124,7 +125,7 @@ def series_and_summary(model, result):
     cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
     cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
     cols["energy_error"] = result.energy_balance_columns()["error"]
-    return pd.DataFrame(cols), _summary(model, result, cols)
+    return cols, _summary(model, result, cols)
 
 
 def _first_event(result, element, kind):
