@@ -18,6 +18,13 @@ Every kernel is compiled once per machine and loaded from numba's on-disk cache 
     arrays, the eigen-decomposition of a rank-deficient solve).  Ordinary numba functions;
     a kernel called from them is linked in and costs no reference counting.
 
+Kernels are compiled with two of LLVM's fast-math flags, ``reassoc`` and ``contract``: sums
+may be reordered (so that dot products in the Cholesky factor and the stage combinations
+vectorize and do not wait on one accumulator) and multiply-adds fused.  That changes results
+only at round-off; the flags that assume no NaN or infinity are not set, so the checks for
+non-finite states still work.  Measured: one inverter right-hand side 4.3 -> 3.6 us, a
+projection 6.4 -> 4.5 us, chain4's right-hand side 1.4 -> 1.0 us (``benchmarks/kernels.py``).
+
 ``inline=True`` asks numba to inline a kernel into its callers at the IR level (the kinds and
 the kinematics primitives: small, called from one dispatcher).
 
@@ -29,7 +36,7 @@ from __future__ import annotations
 
 from numba import njit
 
-KERNEL_OPTIONS = {"cache": True, "_nrt": False}
+KERNEL_OPTIONS = {"cache": True, "_nrt": False, "fastmath": {"reassoc", "contract"}}
 
 
 def kernel(fn=None, *, inline: bool = False):

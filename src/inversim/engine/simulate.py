@@ -200,7 +200,7 @@ def simulate(
     counters[4] = work.rank[1]
     if counters[4] > 0:
         events.append(driver.rank_event(t, y, int(counters[4])))
-    stops = [tb for tb, _ in compiled.time_breakpoints if t_start < tb < t_end] + [t_end]
+    stops = sorted({tb for tb, _ in compiled.time_breakpoints if t_start < tb < t_end}) + [t_end]
     stop_i = 0
     h = step if step is not None else 0.0
     status, message = "success", f"reached t_end = {t_end} s"

@@ -748,7 +748,7 @@ class CompiledSystem:
         self.q0 = q0
         self.qd0 = qd0
         self.coordinate_names = [f"{b.name}.{c}" for b in bodies for c in COORDINATE_NAMES]
-        self.time_breakpoints = _time_breakpoints(cons)
+        self.time_breakpoints = _time_breakpoints(cons, forces)
 
     @property
     def n_coordinates(self) -> int:
@@ -786,10 +786,14 @@ class CompiledSystem:
         return slice(r0, r0 + int(self.model.con_rows[k]))
 
 
-def _time_breakpoints(cons: list[Element]) -> list[tuple[float, str]]:
-    """Times where a driven motion's acceleration jumps: curve joins passed at ``s(t)`` and
-    profile knots.  The integration stops exactly on them."""
+def _time_breakpoints(cons: list[Element], forces: list[Element] = ()) -> list[tuple[float, str]]:
+    """Times where a driven motion's acceleration or an applied load jumps or kinks: curve
+    joins passed at ``s(t)`` and profile knots.  The integration stops exactly on them."""
     out = []
+    for e in forces:
+        for prof in e.profiles.values():
+            for tb in getattr(prof, "breakpoints", ()):
+                out.append((float(tb), f"{e.name}: profile knot"))
     for e in cons:
         prof = e.profiles.get("profile")
         if prof is None:
