@@ -5,7 +5,8 @@
 Reports, on one core, the median wall time of
 
 * ``simulate``: the engine run of a prepared (built, compiled, assembled) default model,
-  with its 2 ms output grid evaluated -- the number to hold against the 10 ms target;
+  with the model's integrator and tolerances and its 2 ms output grid evaluated -- the
+  number to hold against the 10 ms target;
 * ``run_inversion``: everything from parameters to the time series and summary (building,
   compiling to arrays, assembly, leg preload, simulation, tables);
 * the whole ``inversim run`` command (a fresh process: import, run, writing the tables and
@@ -42,7 +43,8 @@ def main() -> int:
     t_eval = np.arange(0.0, params["duration"] + 1e-9, params["output_step"])
 
     def engine_only():
-        return simulate(compiled, params["duration"], t_eval=t_eval, rtol=params["rtol"],
+        return simulate(compiled, params["duration"], t_eval=t_eval,
+                        method=params["integrator"], rtol=params["rtol"],
                         atol=params["atol"], q0=q, qd0=qd, assemble=False)
 
     result = engine_only()

@@ -6,7 +6,10 @@ A grid over the chain speed (0.40-0.52 m/s, ``--runs`` values) of the paper's de
 run through ``inversim.analysis.sweep.run_sweep`` with 1 and 2 local worker processes.
 Reports inversions per second for each worker count, and the overhead of the sweep machinery
 against the bare simulation time measured in the same run:
-``overhead = workers * wall / (runs * median single-run time) - 1``.
+``overhead = workers * wall / (runs * single-run time) - 1``, the single-run time being the
+mean of two medians of ``--bare-repeats`` evaluations, one just before and one just after
+each sweep (the machine's speed drifts over minutes; this brackets the sweep instead of
+taking one baseline at the start).
 """
 
 from __future__ import annotations
@@ -35,28 +38,39 @@ def main() -> int:
 
     evaluator = InversionEvaluator()
     speeds = np.linspace(0.40, 0.52, args.runs)
-    bare = _common.repeat(lambda: evaluator({"chain_speed": 0.457}), args.bare_repeats)
+
+    def bare():
+        return _common.repeat(lambda: evaluator({"chain_speed": 0.457}), args.bare_repeats,
+                              warmup=0)
+
+    evaluator({"chain_speed": 0.457})  # warm-up: numba cache, model caches
     rows = []
     for w in (int(x) for x in args.workers.split(",")):
+        before = bare()
         t0 = time.perf_counter()
         result = run_sweep(evaluator, Grid({"chain_speed": speeds}), workers=w, progress=False)
         wall = time.perf_counter() - t0
+        after = bare()
+        bare_w = 0.5 * (before["median_s"] + after["median_s"])
         ok = int(result.table["ok"].sum())
         rows.append({
             "workers": w, "runs": args.runs, "ok": ok, "wall_s": wall,
             "inversions_per_s": args.runs / wall,
-            "overhead": w * wall / (args.runs * bare["median_s"]) - 1.0,
+            "bare_before_s": before, "bare_after_s": after,
+            "overhead": w * wall / (args.runs * bare_w) - 1.0,
         })
     report = {
         "benchmark": "sweep", "machine": _common.machine(), "load_average": _common.load_average(),
-        "bare_inversion_s": bare, "sweeps": rows,
+        "bare_inversion_s": rows[0]["bare_before_s"], "sweeps": rows,
         "targets": {"inversions_per_s_2_workers": 300, "overhead": 0.15},
     }
     if args.json:
         _common.print_json(report)
     else:
-        print(f"bare inversion (median of {args.bare_repeats}): "
-              f"{_common.fmt_seconds(bare['median_s'])}")
+        for r in rows:
+            print(f"bare inversion around the {r['workers']}-worker sweep (medians of "
+                  f"{args.bare_repeats}): {_common.fmt_seconds(r['bare_before_s']['median_s'])}"
+                  f" before, {_common.fmt_seconds(r['bare_after_s']['median_s'])} after")
         print(_common.table([[r["workers"], r["runs"], f"{r['inversions_per_s']:.1f}",
                               f"{100 * r['overhead']:.1f} %"] for r in rows],
                             ["workers", "runs", "inversions/s", "overhead"]))
