@@ -329,7 +329,8 @@ def test_tabulated_applied_force_on_free_body():
     assert abs(eb["work_applied"].iloc[-1] - 0.5 * 2.0 * 1.0**2) < 1e-10
 
 
-def test_driven_point_along_composite_path_stops_on_joins():
+def cart_on_chain_path():
+    """A cart driven at 0.5 m/s along a straight run, a half circle and a straight run."""
     from inversim.engine import CircularArc
 
     path = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
@@ -338,6 +339,11 @@ def test_driven_point_along_composite_path_stops_on_joins():
     s = System()
     cart = s.add_body("cart", 1.0, 0.01, (-0.2, 0.1), velocity=(0.5, 0.0))
     s.add_driven_point("chain", cart, (0.0, 0.0), path, speed=0.5)
+    return s, path
+
+
+def test_driven_point_along_composite_path_stops_on_joins():
+    s, path = cart_on_chain_path()
     compiled = s.compile()
     joins = [t for t, _ in compiled.time_breakpoints]
     assert np.allclose(joins, [0.4, 0.4 + math.pi * 0.1 / 0.5])
@@ -359,7 +365,7 @@ def test_switches_cost_few_rejected_steps():
     """A step across a switch of the law (a curve join under a sliding point, a driven point
     passing a join) has an error estimate that no step length fixes; the integrator must find
     the switch instead of shrinking the step into it (that cost 40-50 rejected steps here)."""
-    from inversim.engine import CircularArc, EllipticalArc
+    from inversim.engine import EllipticalArc
 
     track = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
                            EllipticalArc((0.0, 0.0), 0.08, 0.1, math.pi / 2, -math.pi),
@@ -374,12 +380,7 @@ def test_switches_cost_few_rejected_steps():
     joins = [e.time for e in result.events if e.kind == "curve_join"]
     np.testing.assert_allclose(joins, np.asarray(track.breakpoints) / 0.4, atol=1e-7)
 
-    path = CompositePath([Line((-0.2, 0.1), (0.0, 0.1)),
-                          CircularArc((0.0, 0.0), 0.1, math.pi / 2, -math.pi),
-                          Line((0.0, -0.1), (-0.2, -0.1))])
-    s = System()
-    cart = s.add_body("cart", 1.0, 0.01, (-0.2, 0.1), velocity=(0.5, 0.0))
-    s.add_driven_point("chain", cart, (0.0, 0.0), path, speed=0.5)
+    s, path = cart_on_chain_path()
     result = simulate(s, 1.2, t_eval=np.linspace(0.0, 1.2, 61), rtol=1e-7, atol=1e-9)
     assert result.counters["rejected_steps"] <= 5
     expected = path.position(0.5 * result.t)
