@@ -19,6 +19,7 @@ from .dynamics import accelerations
 from .events import EVENT_TIME_TOLERANCE, crossed, guard_single, guard_values
 from .jit import entry, kernel
 from .projection import project
+from .types import GUARD_CURVE_JOIN, GUARD_SEGMENT_END, GUARD_STOP, GUARD_UNILATERAL
 
 STATUS_DONE = 0
 STATUS_EVENT = 1
@@ -195,6 +196,15 @@ def _error_norm(K, e_, y, y_new, h, rtol, atol, n_err):
     return math.sqrt(err / n_err)
 
 
+@kernel(inline=True)
+def _marks_a_switch(kind):
+    """Whether crossing a guard of this kind changes the law within the right-hand side
+    itself, so that a step across it is rejected whatever its length: a curve join (the
+    curvature), a segment end (the contact's support point leaves it), a compliant stop
+    (its damping).  A multiplier or a gap crossing zero changes nothing until its event."""
+    return kind == GUARD_CURVE_JOIN or kind == GUARD_SEGMENT_END or kind == GUARD_STOP
+
+
 @kernel
 def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_first, g_lo,
                       h_hi, g_hi, K, y_stage, y_new, counters, rtol, atol, n_err, tol_t,
@@ -307,6 +317,8 @@ def integrate(
     f1 = np.empty(n)
     ytmp = np.empty(n)
     g_new = np.empty(max(ng, 1))
+    ignored = np.zeros(max(ng, 1), dtype=np.int64)  # crossings at the start, this step
+    skip_g = -1  # a guard whose crossing at the start the rescue below found spurious
     bracket = np.empty(4)
     t = t0
     rhs(model, data, work, t, y, f0)
@@ -404,6 +416,8 @@ def integrate(
             counters[2] += 1
         # events on the unprojected continuous extension
         event_g = -1
+        for g in range(ng):
+            ignored[g] = 0
         theta_event = 2.0
         theta_before = 2.0  # the event's bracket: its guard has not yet crossed here
         rows_ready = adaptive  # work holds the rows of the right-hand side at (t_new, y_new)
@@ -411,11 +425,17 @@ def integrate(
             # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
             guard_values(model, data, work, t_new, y_new, g_new, True)
             for g in range(ng):
+                if not accurate and not _marks_a_switch(model.guard_kind[g]):
+                    continue  # the rejection is the estimate's own: no switch spoils it
                 if crossed(model.guard_direction[g], g_prev[g], g_new[g]):
                     rows_ready = False  # root finding evaluates other states
+                    if g == skip_g:
+                        ignored[g] = 1
+                        continue
                     tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
                                     y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp)
                     if t + tl * h <= ignore_before:
+                        ignored[g] = 1
                         continue
                     if tr < theta_event:
                         theta_event = tr
@@ -444,6 +464,19 @@ def integrate(
                 g_prev[event_g], theta_event * h, g_right, K, y_stage, y_new, counters,
                 rtol, atol, n_err, tol_t, adaptive, accurate, bracket)
             h_event = bracket[0]
+            if bracket[1] >= 0.0 and err_event <= 1.0 and t + h_event <= ignore_before:
+                # Located at the start after all (a rejected step's extension put it later):
+                # if the guard is already past zero there, this is the event just handled
+                # seen again through round-off (a gap released at 0 that opens only slowly);
+                # take its value there as the one before the step, and retake the step.
+                g_start = guard_single(model, data, work, event_g, t, y)
+                if g_start * pre <= 0.0:
+                    skip_g = event_g
+                    if not accurate:
+                        h *= max(0.2, safety * err ** -exponent)
+                        counters[1] += 1
+                        step_rejected = True
+                    continue
             if adaptive and err_event > 1.0:
                 # the step to the crossing is itself too long for the tolerance
                 h = bracket[0] * max(0.2, safety * err_event ** -exponent)
@@ -526,9 +559,16 @@ def integrate(
         for i in range(n):
             f0[i] = f1[i]
         # the guards at the projected state are those before projection (it moves the state
-        # by the residual, ~1e-10, far below any guard's scale), as the derivative f0 is
+        # by the residual, ~1e-10, far below any guard's scale), as the derivative f0 is.
+        # The gap of an open unilateral constraint whose crossing at the start was ignored
+        # keeps its value from before the step: if it has really gone past zero (a gap
+        # released at 0 that closes again), the next step sees the crossing, now as an
+        # event (taking the value after the step, it went on unseen, once by 0.85 rad).
         for g in range(ng):
-            g_prev[g] = g_new[g]
+            if ignored[g] == 0 or not (model.guard_kind[g] == GUARD_UNILATERAL
+                                       and data.active[model.guard_index[g]] == 0):
+                g_prev[g] = g_new[g]
+        skip_g = -1
         if record_steps:
             rec_t[rec_pos] = t
             rec_y[rec_pos, :] = y

@@ -148,7 +148,7 @@ INVERTER_PARAMETERS: list[Parameter] = [
        **POSITIVE),
     _p("output_step", "dt", 0.002, "s", "ms", "spacing of the output time grid", "simulation",
        "chosen", **POSITIVE),
-    _p("integrator", "", "tsit5", "1", "1",
+    _p("integrator", "", "dopri5", "1", "1",
        "explicit Runge-Kutta pair with error control: 'dopri5' (Dormand-Prince 5(4)) or "
        "'tsit5' (Tsitouras 5(4))", "simulation", "chosen", choices=("dopri5", "tsit5")),
     _p("relative_tolerance", "rtol", 1e-7, "1", "1", "integrator relative tolerance",
