@@ -181,6 +181,28 @@ def test_cli_bad_input_exit_code(capsys):
     assert "foot_length" in capsys.readouterr().out
 
 
+def test_joint_limits_hold_when_released_at_zero():
+    """A limit released at the instant it closed (its multiplier pulls) must be caught again
+    if its gap then closes: in this sampled design the hip limit once went 0.85 rad past its
+    stop unseen (the crossing at the step's start was taken for the event just handled)."""
+    run = run_inversion({"chain_speed": 0.6720031718062405, "e_x": 0.12346073087180963,
+                         "body_mass": 2.730208562440435, "contact_model": "coulomb",
+                         "friction_coefficient": 0.5373741330318678})
+    assert run.status == "success", run.result.message
+    comp, res = run.result.compiled, run.result
+    names = comp.coordinate_names
+    for name in comp.constraint_names:
+        if "_limit." not in name:
+            continue
+        c = comp.constraint_index[name]
+        bb, ba = comp.model.con_int[c, :2]
+        angle, sigma = comp.model.con_float[c, :2]
+        tb = res.q[:, names.index(comp.system.bodies[bb].name + ".theta")] if bb >= 0 else 0.0
+        ta = res.q[:, names.index(comp.system.bodies[ba].name + ".theta")] if ba >= 0 else 0.0
+        gap = sigma * (tb - ta - angle)
+        assert gap.min() > -1e-6, (name, gap.min())
+
+
 def test_coulomb_contact_option():
     low = run_inversion({"contact_model": "coulomb", "mu": 0.3, "duration": "0.6 s"})
     high = run_inversion({"contact_model": "coulomb", "mu": 0.8, "duration": "0.6 s"})
