@@ -1,9 +1,11 @@
 """Guards (event functions) and their location on the dense output (numba).
 
 A guard is a scalar function of ``(t, q, qd)``; an event happens where it crosses zero in its
-direction (-1 falling, +1 rising, 0 either).  Guards are checked after every accepted step and
-a crossing is located by the Illinois method on the step's continuous extension, to
-``EVENT_TIME_TOLERANCE``.  The kinds:
+direction (-1 falling, +1 rising, 0 either).  Guards are checked after every accepted step
+(and those that switch the law -- curve joins, segment ends, compliant stops -- after a
+rejected one too) and a crossing is located by the Illinois method on the step's continuous
+extension, to ``EVENT_TIME_TOLERANCE``, then on the length of the step recomputed to end
+there (``inversim.engine.integrate``).  The kinds:
 
 * unilateral constraint: its multiplier while active (falling through 0: release), its gap
   ``Phi`` while inactive (falling through 0: contact, impact);
