@@ -253,6 +253,31 @@ def _partial_length(blob, p, code, j, v0, v1):
     return total * half
 
 
+@kernel(inline=True)
+def _hermite_start(blob, table, n, j, r):
+    """Curve parameter at the fraction ``r`` of knot interval ``j``'s arc length, from the
+    cubic Hermite interpolant of v(s) (dv/ds = 1/speed at the knots): its error is
+    O(interval**4), so one Newton step from it usually reaches rounding level."""
+    v0 = blob[table + j]
+    v1 = blob[table + j + 1]
+    interval_length = blob[table + n + j + 1] - blob[table + n + j]
+    r2 = r * r
+    r3 = r2 * r
+    return (
+        (2.0 * r3 - 3.0 * r2 + 1.0) * v0
+        + (r3 - 2.0 * r2 + r) * interval_length / blob[table + 2 * n + j]
+        + (3.0 * r2 - 2.0 * r3) * v1
+        + (r3 - r2) * interval_length / blob[table + 2 * n + j + 1]
+    )
+
+
+@kernel(inline=True)
+def _frame(x, y, dx, dy, ddx, ddy):
+    """``(x, y, tx, ty, kappa)`` from the point and its first two parameter derivatives."""
+    speed = math.sqrt(dx * dx + dy * dy)
+    return x, y, dx / speed, dy / speed, (dx * ddy - dy * ddx) / (speed * speed * speed)
+
+
 @kernel
 def _invert_arc_length(blob, p, code, s_local):
     """Curve parameter v and knot interval j at arc length ``s_local`` of a table segment."""
@@ -268,17 +293,7 @@ def _invert_arc_length(blob, p, code, s_local):
         return v0, j
     if target >= interval_length:
         return v1, j
-    # Start from the cubic Hermite interpolant of v(s) (dv/ds = 1/speed at the knots): its
-    # error is O(interval**4), so one Newton step usually reaches rounding level.
-    r = target / interval_length
-    r2 = r * r
-    r3 = r2 * r
-    v = (
-        (2.0 * r3 - 3.0 * r2 + 1.0) * v0
-        + (r3 - 2.0 * r2 + r) * interval_length / blob[table + 2 * n + j]
-        + (3.0 * r2 - 2.0 * r3) * v1
-        + (r3 - r2) * interval_length / blob[table + 2 * n + j + 1]
-    )
+    v = _hermite_start(blob, table, n, j, target / interval_length)
     lo = v0
     hi = v1
     v = min(max(v, lo), hi)
@@ -336,8 +351,7 @@ def _segment_eval(blob, index, s_local):
         )
     v, j = _invert_arc_length(blob, p, code, s_local)
     x, y, dx, dy, ddx, ddy = _param_derivs(blob, p, code, j, v)
-    speed = math.sqrt(dx * dx + dy * dy)
-    return x, y, dx / speed, dy / speed, (dx * ddy - dy * ddx) / (speed * speed * speed)
+    return _frame(x, y, dx, dy, ddx, ddy)
 
 
 @kernel
@@ -560,39 +574,23 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     parameter (closed-form derivatives, no arc-length inversion per iteration), from the
     parameter at arc length ``s_local``.  Returns ``(ok, s_local, x, y, tx, ty, kappa)``;
     ``ok`` is False if the foot point is not inside the segment or Newton did not settle."""
-    r = HEADER_SIZE + index * RECORD_SIZE
-    p = r + 3
+    p = HEADER_SIZE + index * RECORD_SIZE + 3
     n = int(blob[p])
     table = int(blob[p + 1])
-    cx, cy = blob[p + 2], blob[p + 3]
-    a, b = blob[p + 4], blob[p + 5]
-    u0, direction = blob[p + 6], blob[p + 7]
-    # start: the cubic Hermite interpolant of v(s) on the knot interval (as in the inversion)
+    # start from the parameter at s_local, as the arc-length inversion does
     j = _find_knot(blob, table + n, n, s_local)
-    v0 = blob[table + j]
-    v1 = blob[table + j + 1]
     length0 = blob[table + n + j]
-    interval_length = blob[table + n + j + 1] - length0
-    rr = min(max((s_local - length0) / interval_length, 0.0), 1.0)
-    r2 = rr * rr
-    r3 = r2 * rr
-    v = ((2.0 * r3 - 3.0 * r2 + 1.0) * v0
-         + (r3 - 2.0 * r2 + rr) * interval_length / blob[table + 2 * n + j]
-         + (3.0 * r2 - 2.0 * r3) * v1
-         + (r3 - r2) * interval_length / blob[table + 2 * n + j + 1])
+    frac = (s_local - length0) / (blob[table + n + j + 1] - length0)
+    v = _hermite_start(blob, table, n, j, min(max(frac, 0.0), 1.0))
     v_end = blob[table + n - 1]
     converged = False
-    cu = su = 0.0
     for _ in range(10):
-        u = u0 + direction * v
-        cu = math.cos(u)
-        su = math.sin(u)
-        dx = px - (cx + a * cu)
-        dy = py - (cy + b * su)
-        tx = -direction * a * su  # dC/dv
-        ty = direction * b * cu
+        # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum
+        x, y, tx, ty, ddx, ddy = _param_derivs(blob, p, ELLIPTICAL_ARC, j, v)
+        dx = px - x
+        dy = py - y
         f = tx * dx + ty * dy
-        fp = -a * cu * dx - b * su * dy - (tx * tx + ty * ty)
+        fp = ddx * dx + ddy * dy - (tx * tx + ty * ty)
         if not fp < 0.0:
             return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         step = -f / fp
@@ -602,19 +600,12 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
             break
     if not converged or v < 0.0 or v > v_end:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    u = u0 + direction * v
-    cu = math.cos(u)
-    su = math.sin(u)
-    dx = -direction * a * su
-    dy = direction * b * cu
-    ddx = -a * cu
-    ddy = -b * su
-    speed = math.sqrt(dx * dx + dy * dy)
     j = _find_knot(blob, table, n, v)
     s_local = blob[table + n + j] + _partial_length(blob, p, ELLIPTICAL_ARC, j, blob[table + j],
                                                     v)
-    return (True, s_local, cx + a * cu, cy + b * su, dx / speed, dy / speed,
-            (dx * ddy - dy * ddx) / (speed * speed * speed))
+    x, y, dx, dy, ddx, ddy = _param_derivs(blob, p, ELLIPTICAL_ARC, j, v)
+    x, y, tx, ty, kappa = _frame(x, y, dx, dy, ddx, ddy)
+    return True, s_local, x, y, tx, ty, kappa
 
 
 @kernel

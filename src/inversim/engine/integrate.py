@@ -318,7 +318,7 @@ def integrate(
     ytmp = np.empty(n)
     g_new = np.empty(max(ng, 1))
     ignored = np.zeros(max(ng, 1), dtype=np.int64)  # crossings at the start, this step
-    skip_g = -1  # a guard whose crossing at the start the rescue below found spurious
+    skip_g = -1  # a guard whose crossing the event location below put at the start
     bracket = np.empty(4)
     t = t0
     rhs(model, data, work, t, y, f0)
@@ -342,7 +342,6 @@ def integrate(
     err_old = 1e-4
     step_rejected = False
     factor = 1.0
-    rescue = True  # a rejected step may go to the event location (see below)
     # A stop at a switch of the law in time (a driven point passing a curve join, a profile
     # knot): a stage exactly at it may see either side, so end just before it and step across
     # (as at an event), and restart past it.
@@ -390,7 +389,7 @@ def integrate(
         # make the estimate large however short the step, so that shrinking it alone closes
         # in on the switch in a long cascade of rejections.  Such a step still brackets the
         # crossing: it goes to the event location below, which recomputes it to end there.
-        watch = ng > 0 and finite and (accurate or rescue)
+        watch = ng > 0 and finite
         if not accurate and not watch:
             h *= max(0.2, safety * err ** -exponent)
             counters[1] += 1
@@ -487,7 +486,6 @@ def integrate(
                 # the rejected step's crossing was not there: take the accurate step that
                 # showed it as an ordinary one
                 h = h_event
-                rescue = False
                 continue
             t_at = t + h_event
             if h_event > 0.0:
@@ -502,7 +500,6 @@ def integrate(
                     # another guard crossed first (the rejected step's extension put them in
                     # the wrong order): retake this shorter, accurate step and locate again
                     h = h_event
-                    rescue = False
                     continue
                 while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
                     theta = (t_eval[eval_pos] - t) / h_event
@@ -579,7 +576,6 @@ def integrate(
                 h = min(h * factor, max_step)
             return STATUS_RANK_CHANGE, t, h, -1, eval_pos, rec_pos
         step_rejected = False
-        rescue = True
         if last:
             break
         if adaptive:

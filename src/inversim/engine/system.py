@@ -786,22 +786,20 @@ class CompiledSystem:
         return slice(r0, r0 + int(self.model.con_rows[k]))
 
 
-def _time_breakpoints(cons: list[Element], forces: list[Element] = ()) -> list[tuple[float, str]]:
-    """Times where a driven motion's acceleration or an applied load jumps or kinks: curve
-    joins passed at ``s(t)`` and profile knots.  The integration stops exactly on them."""
+def _time_breakpoints(cons: list[Element], forces: list[Element]) -> list[tuple[float, str]]:
+    """Times where a driven motion's acceleration or an applied load jumps or kinks: profile
+    knots (of drivers and applied loads) and curve joins passed at ``s(t)``.  The integration
+    stops exactly on them."""
     out = []
-    for e in forces:
+    for e in (*forces, *cons):
         for prof in e.profiles.values():
             for tb in getattr(prof, "breakpoints", ()):
                 out.append((float(tb), f"{e.name}: profile knot"))
     for e in cons:
         prof = e.profiles.get("profile")
-        if prof is None:
-            continue
-        for tb in getattr(prof, "breakpoints", ()):
-            out.append((float(tb), f"{e.name}: profile knot"))
         curve = e.curves.get("curve")
-        if e.kind == "driven_point" and curve is not None and len(curve.breakpoints):
+        if e.kind == "driven_point" and prof is not None and curve is not None \
+                and len(curve.breakpoints):
             out += [(t, f"{e.name}: passes curve join") for t in
                     _times_at_arc_lengths(prof, np.asarray(curve.breakpoints))]
     return sorted(out)
@@ -834,7 +832,8 @@ def _nearest_arc_length(curve: Curve, on: Body, world_point: np.ndarray) -> floa
     from .curves import curve_closest
 
     local_pt = _to_local(on, world_point)
-    return float(curve_closest(curve._blob, float(local_pt[0]), float(local_pt[1]), math.nan))
+    return float(curve_closest(curve.compile(), float(local_pt[0]), float(local_pt[1]),
+                               math.nan))
 
 
 def _to_local(on: Body, world: np.ndarray) -> np.ndarray:
