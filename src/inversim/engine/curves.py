@@ -125,6 +125,9 @@ _GL_ORDER = _GL_NODES.size
 _TABLE_REL_TOL = 1e-12
 _TABLE_MAX_DEPTH = 40
 _ELLIPSE_MAX_WIDTH = math.pi / 32.0
+# Largest angle (rad) turned by Taylor polynomials instead of a sine and cosine: the ellipse's
+# Gauss-Legendre nodes lie within half a knot interval (pi / 64) of its midpoint.
+_SMALL_TURN = 0.05
 
 
 # ======================================================================= numba core
@@ -242,9 +245,61 @@ def _speed(blob, p, code, j, v):
     return math.sqrt(dx * dx + dy * dy)
 
 
+@kernel(inline=True)
+def _small_turn(d):
+    """``(cos d, sin d)`` for ``|d| <= _SMALL_TURN`` by their Taylor polynomials (the first
+    omitted terms are below 1e-19), so that nearby angles cost a few multiply-adds, not a
+    call of the sine and cosine."""
+    d2 = d * d
+    c = 1.0 - d2 * (0.5 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (1.0 / 40320.0))))
+    s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0
+                                                                - d2 * (1.0 / 362880.0)))))
+    return c, s
+
+
+@kernel(inline=True)
+def _turned(cu, su, d):
+    """``(cos(u + d), sin(u + d))`` from ``cos u, sin u`` (``|d| <= _SMALL_TURN``)."""
+    cd, sd = _small_turn(d)
+    return cu * cd - su * sd, su * cd + cu * sd
+
+
+@kernel
+def _ellipse_partial_length(blob, p, v0, v1):
+    """Arc length between parameters v0 and v1 of an elliptic segment (inside one knot
+    interval), by the Gauss-Legendre rule of :func:`_partial_length`: the nodes' angles are
+    turned from the midpoint's (one sine and cosine instead of eight), and the loop over the
+    nodes has no calls, so it vectorizes."""
+    mid = 0.5 * (v0 + v1)
+    half = 0.5 * (v1 - v0)
+    if abs(half) > _SMALL_TURN:
+        return _partial_length_direct(blob, p, ELLIPTICAL_ARC, 0, v0, v1)
+    a = blob[p + 4]
+    b = blob[p + 5]
+    direction = blob[p + 7]
+    u = blob[p + 6] + direction * mid
+    cm = math.cos(u)
+    sm = math.sin(u)
+    total = 0.0
+    for i in range(_GL_ORDER):
+        cu, su = _turned(cm, sm, direction * half * _GL_NODES[i])
+        ax = a * su
+        by = b * cu
+        total += _GL_WEIGHTS[i] * math.sqrt(ax * ax + by * by)
+    return total * half
+
+
 @kernel
 def _partial_length(blob, p, code, j, v0, v1):
     """Arc length between parameters v0 and v1 inside knot interval j (Gauss-Legendre)."""
+    if code == ELLIPTICAL_ARC:
+        return _ellipse_partial_length(blob, p, v0, v1)
+    return _partial_length_direct(blob, p, code, j, v0, v1)
+
+
+@kernel
+def _partial_length_direct(blob, p, code, j, v0, v1):
+    """:func:`_partial_length` with the speed evaluated at every node."""
     mid = 0.5 * (v0 + v1)
     half = 0.5 * (v1 - v0)
     total = 0.0
@@ -583,18 +638,36 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     frac = (s_local - length0) / (blob[table + n + j + 1] - length0)
     v = _hermite_start(blob, table, n, j, min(max(frac, 0.0), 1.0))
     v_end = blob[table + n - 1]
+    cx = blob[p + 2]
+    cy = blob[p + 3]
+    a = blob[p + 4]
+    b = blob[p + 5]
+    direction = blob[p + 7]
+    # the angle u = u0 + direction * v is carried as (cos u, sin u) and turned by each
+    # (small) Newton step, so that the sine and cosine are called once
+    u = blob[p + 6] + direction * v
+    cu = math.cos(u)
+    su = math.sin(u)
     converged = False
     for _ in range(10):
-        # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum
-        x, y, tx, ty, ddx, ddy = _param_derivs(blob, p, ELLIPTICAL_ARC, j, v)
-        dx = px - x
-        dy = py - y
+        # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum,
+        # with C = c + (a cos u, b sin u), C' = direction (-a sin u, b cos u), C'' = c - C
+        dx = px - (cx + a * cu)
+        dy = py - (cy + b * su)
+        tx = -direction * a * su
+        ty = direction * b * cu
         f = tx * dx + ty * dy
-        fp = ddx * dx + ddy * dy - (tx * tx + ty * ty)
+        fp = -a * cu * dx - b * su * dy - (tx * tx + ty * ty)
         if not fp < 0.0:
             return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         step = -f / fp
         v += step
+        if abs(step) <= _SMALL_TURN:
+            cu, su = _turned(cu, su, direction * step)
+        else:
+            u = blob[p + 6] + direction * v
+            cu = math.cos(u)
+            su = math.sin(u)
         if abs(step) * math.sqrt(tx * tx + ty * ty) <= tolerance:
             converged = True
             break
@@ -603,8 +676,8 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     j = _find_knot(blob, table, n, v)
     s_local = blob[table + n + j] + _partial_length(blob, p, ELLIPTICAL_ARC, j, blob[table + j],
                                                     v)
-    x, y, dx, dy, ddx, ddy = _param_derivs(blob, p, ELLIPTICAL_ARC, j, v)
-    x, y, tx, ty, kappa = _frame(x, y, dx, dy, ddx, ddy)
+    x, y, tx, ty, kappa = _frame(cx + a * cu, cy + b * su, -direction * a * su,
+                                 direction * b * cu, -a * cu, -b * su)
     return True, s_local, x, y, tx, ty, kappa
 
 

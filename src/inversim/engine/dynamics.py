@@ -46,7 +46,7 @@ def applied_forces(model, data, work, t, q, qd):
     fk = model.frc_kind
     for f in range(fk.shape[0]):
         p_, d_, i_ = force_dispatch(fk[f], f, model.frc_int, model.frc_float, model.blob,
-                                    data.frc_state, q, qd, t, Q)
+                                    data.frc_state, q, qd, work.frames, t, Q)
         pot += p_
         diss += d_
         inp += i_
@@ -68,7 +68,7 @@ def assemble_rows(model, data, work, t, q, qd):
         if act[c] == 0:
             continue
         constraint_dispatch(
-            ck[c], model.con_int, model.con_float, model.blob, q, qd, t,
+            ck[c], model.con_int, model.con_float, model.blob, q, qd, work.frames, t,
             data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
         )
         for k in range(cr[c]):
@@ -94,7 +94,7 @@ def slipping_contacts(model, data, work, m):
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
     """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
     constraint_dispatch(
-        model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, t,
+        model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, work.frames, t,
         data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
     )
 
@@ -192,37 +192,35 @@ def build_schur(model, work, m):
 def factor(work, m):
     """Cholesky factor ``L`` of ``S`` within its envelope, and the reciprocals of its
     diagonal in ``work.inv_diag`` (divisions are slow).  Returns 0, or 1 at the first pivot
-    that vanishes relative to its diagonal (the rows are dependent: rank loss)."""
+    that vanishes relative to its diagonal (the rows are dependent: rank loss).
+
+    Row by row: row ``i`` needs only the rows above it, and only its envelope
+    ``first[i] .. i`` is computed (the entries left of it are zero and never read)."""
     S = work.S
     L = work.L
     first = work.first
     inv_diag = work.inv_diag
-    for j in range(m):
-        fj = first[j]
-        d = S[j, j]
-        for k in range(fj, j):
-            d -= L[j, k] * L[j, k]
-        if d <= RANK_TOLERANCE * max(S[j, j], 1e-300):
+    for i in range(m):
+        fi = first[i]
+        for j in range(fi, i):
+            s = S[i, j]
+            for k in range(max(fi, first[j]), j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s * inv_diag[j]
+        d = S[i, i]
+        for k in range(fi, i):
+            d -= L[i, k] * L[i, k]
+        if d <= RANK_TOLERANCE * max(S[i, i], 1e-300):
             return 1
         d = np.sqrt(d)
-        L[j, j] = d
-        r = 1.0 / d
-        inv_diag[j] = r
-        for i in range(j + 1, m):
-            fi = first[i]
-            if fi > j:
-                L[i, j] = 0.0
-                continue
-            s = S[i, j]
-            for k in range(max(fi, fj), j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s * r
+        L[i, i] = d
+        inv_diag[i] = 1.0 / d
     return 0
 
 
 @kernel(inline=True)
 def solve_factored(work, m, b, x):
-    """Solve ``S x = b`` with the Cholesky factor (full rank)."""
+    """Solve ``S x = b`` with the Cholesky factor (full rank), within its envelope."""
     L = work.L
     first = work.first
     inv_diag = work.inv_diag
@@ -231,11 +229,12 @@ def solve_factored(work, m, b, x):
         for k in range(first[i], i):
             s -= L[i, k] * x[k]
         x[i] = s * inv_diag[i]
+    # L^T x = y: once x[i] is final, its row of L is subtracted from the rows before it
     for i in range(m - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, m):
-            s -= L[k, i] * x[k]
-        x[i] = s * inv_diag[i]
+        xi = x[i] * inv_diag[i]
+        x[i] = xi
+        for k in range(first[i], i):
+            x[k] -= L[i, k] * xi
 
 
 @kernel

@@ -25,16 +25,38 @@ def rotate(theta, u, v):
 
 
 @kernel(inline=True)
-def point(q, qd, b, u, v):
+def body_frame(q, frames, b):
+    """``(cos theta_b, sin theta_b)`` of body ``b`` (``b >= 0``), memoized in ``frames[b]``
+    as ``(theta, cos, sin)``: the kinds of one right-hand side use a body's angle several
+    times, and its sine and cosine are the dearest part of a row.  The memo is keyed on the
+    angle itself, so it can never be stale (``frames`` starts as NaN)."""
+    theta = q[3 * b + 2]
+    if frames[b, 0] != theta:
+        frames[b, 0] = theta
+        frames[b, 1] = math.cos(theta)
+        frames[b, 2] = math.sin(theta)
+    return frames[b, 1], frames[b, 2]
+
+
+@kernel(inline=True)
+def body_rotate(q, frames, b, u, v):
+    """Body-frame vector ``(u, v)`` of body ``b`` (``b >= 0``) expressed in ground."""
+    c, s = body_frame(q, frames, b)
+    return c * u - s * v, s * u + c * v
+
+
+@kernel(inline=True)
+def point(q, qd, frames, b, u, v):
     """Ground position, velocity and lever arm of the body point ``(u, v)`` of body ``b``.
 
     Returns ``(px, py, vx, vy, rx, ry, omega)`` where ``r = R(theta)(u, v)`` is the arm from the
-    centre of mass.  For ground, ``(u, v)`` already is the ground position.
+    centre of mass.  For ground, ``(u, v)`` already is the ground position.  ``frames`` is the
+    memo of :func:`body_frame`.
     """
     if b < 0:
         return u, v, 0.0, 0.0, 0.0, 0.0, 0.0
     k = 3 * b
-    rx, ry = rotate(q[k + 2], u, v)
+    rx, ry = body_rotate(q, frames, b, u, v)
     w = qd[k + 2]
     return q[k] + rx, q[k + 1] + ry, qd[k] - w * ry, qd[k + 1] + w * rx, rx, ry, w
 

@@ -54,6 +54,7 @@ Work = namedtuple(
         "rows_body", "jac", "fjac", "phi", "phit", "gamma", "row_con", "S", "L", "rhs", "lam",
         "Q", "tmp_q", "energy", "rank", "scratch_q", "scratch_qd",
         "perm", "tmp_rows", "tmp_rows2", "tmp_rows3", "first", "inv_diag", "body_count", "body_rows",
+        "frames",
     ],
 )
 
@@ -108,4 +109,6 @@ def make_work(model: Model) -> Work:
         inv_diag=np.zeros(m),  # reciprocals of the Cholesky factor's diagonal
         body_count=np.zeros(max(int(model.n_bodies), 1), dtype=np.int64),
         body_rows=np.zeros((max(int(model.n_bodies), 1), 2 * m), dtype=np.int64),
+        # per body (theta, cos theta, sin theta) of the last angle seen (kinematics.body_frame)
+        frames=np.full((max(int(model.n_bodies), 1), 3), np.nan),
     )

@@ -1,6 +1,6 @@
 """Constraint kinds.  Each is one module; register a new one by adding it to ``KINDS``.
 
-Every kind's ``evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit,
+Every kind's ``evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit,
 gamma)`` writes its ``ROWS`` rows starting at row ``r``: the residual ``phi``, its explicit
 time derivative ``phit``, the Jacobian in compact form (per row two body slots of three
 coefficients, ``jac[r, 0:3]`` for body ``rows_body[r, 0]`` and ``jac[r, 3:6]`` for
@@ -41,5 +41,5 @@ KINDS = [
 KIND_ID = {m.NAME: k for k, m in enumerate(KINDS)}
 KIND_ROWS = {m.NAME: m.ROWS for m in KINDS}
 
-ARGS = "ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma"
+ARGS = "ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma"
 dispatch = build_dispatcher("constraint_dispatch", KINDS, "evaluate", ARGS).dispatch

@@ -19,11 +19,11 @@ ROWS = 1
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     sigma = cf[c, 5]
-    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
-    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, cf[c, 2], cf[c, 3])
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, frames, bb, cf[c, 0], cf[c, 1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, frames, ba, cf[c, 2], cf[c, 3])
     dx, dy = pbx - pax, pby - pay
     dvx, dvy = vbx - vax, vby - vay
     dist = math.hypot(dx, dy)

@@ -17,7 +17,7 @@ ROWS = 1
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     angle, rate, accel = profile_eval(blob[ci[c, 2]:ci[c, 2] + ci[c, 3]], t)
     tb = q[3 * bb + 2] if bb >= 0 else 0.0

@@ -20,14 +20,14 @@ ROWS = 2
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb = ci[c, 0]
     curve = blob[ci[c, 1]:ci[c, 1] + ci[c, 2]]
     profile = blob[ci[c, 3]:ci[c, 3] + ci[c, 4]]
     s, sd, sdd = profile_eval(profile, t)
     cx, cy, tx, ty, kappa = curve_eval(curve, s)
     nx, ny = -ty, tx
-    pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
+    pbx, pby, _, _, rbx, rby, wb = point(q, qd, frames, bb, cf[c, 0], cf[c, 1])
     phi[r] = pbx - cx
     phi[r + 1] = pby - cy
     phit[r] = -tx * sd

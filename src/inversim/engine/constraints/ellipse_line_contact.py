@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 
 from ..jit import kernel
-from ..kinematics import point, rotate, set_row
+from ..kinematics import body_rotate, point, rotate, set_row
 
 NAME = "ellipse_line_contact"
 ROWS = 1
@@ -43,13 +43,12 @@ def half_extent(psi, a, b):
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
-    cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
-    pax, pay, vpx, vpy, rpx, rpy, wa = point(q, qd, ba, cf[c, 5], cf[c, 6])
-    ta = q[3 * ba + 2] if ba >= 0 else 0.0
+    cbx, cby, vcx, vcy, rcx, rcy, wb = point(q, qd, frames, bb, cf[c, 0], cf[c, 1])
+    pax, pay, vpx, vpy, rpx, rpy, wa = point(q, qd, frames, ba, cf[c, 5], cf[c, 6])
     tb = q[3 * bb + 2] if bb >= 0 else 0.0
-    nx, ny = rotate(ta, cf[c, 7], cf[c, 8])
+    nx, ny = body_rotate(q, frames, ba, cf[c, 7], cf[c, 8]) if ba >= 0 else (cf[c, 7], cf[c, 8])
     dx, dy = cbx - pax, cby - pay
     dvx, dvy = vcx - vpx, vcy - vpy
     psi = math.atan2(ny, nx) - (tb + cf[c, 2])

@@ -12,19 +12,20 @@ Integer parameters ``(body_b, body_a)``; floats ``(u_b, v_b, u_a, v_a, dx, dy, o
 from __future__ import annotations
 
 from ..jit import kernel
-from ..kinematics import point, rotate, set_row
+from ..kinematics import body_rotate, point, set_row
 
 NAME = "line_coordinate"
 ROWS = 1
 
 
 @kernel(inline=True)
-def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body, jac, phi, gamma):
+def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, frames, r, rows_body, jac,
+             phi, gamma):
     """Shared by every kind that measures a point of B along a direction of A."""
-    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, ub, vb)
-    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ua, va)
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, frames, bb, ub, vb)
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, frames, ba, ua, va)
     if ba >= 0:
-        nx, ny = rotate(q[3 * ba + 2], dx, dy)
+        nx, ny = body_rotate(q, frames, ba, dx, dy)
     else:
         nx, ny = dx, dy
     ddx, ddy = pbx - pax, pby - pay
@@ -47,8 +48,8 @@ def line_row(bb, ba, ub, vb, ua, va, dx, dy, offset, sigma, q, qd, r, rows_body,
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # the offset moves (state[c]) when a friction lock sticks again at a new place
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], cf[c, 4], cf[c, 5],
-             cf[c, 6] + state[c], cf[c, 7], q, qd, r, rows_body, jac, phi, gamma)
+             cf[c, 6] + state[c], cf[c, 7], q, qd, frames, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

@@ -16,29 +16,28 @@ Integer parameters ``(body_b, body_a, curve_offset, curve_size)``; floats ``(u_b
 
 from __future__ import annotations
 
-import math
-
 from ..curves import curve_closest_point
 from ..jit import kernel
-from ..kinematics import point, set_row
+from ..kinematics import body_frame, point, set_row
 
 NAME = "point_on_curve"
 ROWS = 1
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
     curve = blob[ci[c, 2]:ci[c, 2] + ci[c, 3]]
     sigma = cf[c, 2]
-    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
+    pbx, pby, vbx, vby, rbx, rby, wb = point(q, qd, frames, bb, cf[c, 0], cf[c, 1])
     if ba >= 0:
         k = 3 * ba
-        xa, ya, ta = q[k], q[k + 1], q[k + 2]
+        xa, ya = q[k], q[k + 1]
         vxa, vya, wa = qd[k], qd[k + 1], qd[k + 2]
+        ca, sa = body_frame(q, frames, ba)
     else:
-        xa = ya = ta = vxa = vya = wa = 0.0
-    ca, sa = math.cos(ta), math.sin(ta)
+        xa = ya = vxa = vya = wa = 0.0
+        ca, sa = 1.0, 0.0
     wx, wy = pbx - xa, pby - ya
     wvx, wvy = vbx - vxa, vby - vya
     # the point, its velocity and the curve in A's frame

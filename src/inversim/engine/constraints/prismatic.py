@@ -19,10 +19,10 @@ ROWS = 2
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     # normal of the axis in A's frame
     line_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], cf[c, 2], cf[c, 3], -cf[c, 5], cf[c, 4], 0.0, 1.0,
-             q, qd, r, rows_body, jac, phi, gamma)
+             q, qd, frames, r, rows_body, jac, phi, gamma)
     angle_row(ci[c, 0], ci[c, 1], cf[c, 6], 1.0, q, r + 1, rows_body, jac, phi, gamma)
     phit[r] = 0.0
     phit[r + 1] = 0.0

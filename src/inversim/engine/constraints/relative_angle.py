@@ -28,6 +28,6 @@ def angle_row(bb, ba, angle, sigma, q, r, rows_body, jac, phi, gamma):
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     angle_row(ci[c, 0], ci[c, 1], cf[c, 0], cf[c, 1], q, r, rows_body, jac, phi, gamma)
     phit[r] = 0.0

@@ -17,10 +17,10 @@ ROWS = 2
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
     bb, ba = ci[c, 0], ci[c, 1]
-    pbx, pby, _, _, rbx, rby, wb = point(q, qd, bb, cf[c, 0], cf[c, 1])
-    pax, pay, _, _, rax, ray, wa = point(q, qd, ba, cf[c, 2], cf[c, 3])
+    pbx, pby, _, _, rbx, rby, wb = point(q, qd, frames, bb, cf[c, 0], cf[c, 1])
+    pax, pay, _, _, rax, ray, wa = point(q, qd, frames, ba, cf[c, 2], cf[c, 3])
     phi[r] = pbx - pax
     phi[r + 1] = pby - pay
     phit[r] = 0.0

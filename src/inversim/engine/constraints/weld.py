@@ -15,7 +15,8 @@ ROWS = 3
 
 
 @kernel(inline=True)
-def evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma):
-    revolute.evaluate(ci, cf, blob, q, qd, t, state, c, r, rows_body, jac, phi, phit, gamma)
+def evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit, gamma):
+    revolute.evaluate(ci, cf, blob, q, qd, frames, t, state, c, r, rows_body, jac, phi, phit,
+                      gamma)
     angle_row(ci[c, 0], ci[c, 1], cf[c, 4], 1.0, q, r + 2, rows_body, jac, phi, gamma)
     phit[r + 2] = 0.0

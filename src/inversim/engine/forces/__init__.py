@@ -1,6 +1,6 @@
 """Force kinds.  Each is one module; register a new one by adding it to ``KINDS``.
 
-Every kind's ``evaluate(f, fi, ff, blob, state, q, qd, t, Q)`` (``f`` the element's row in
+Every kind's ``evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q)`` (``f`` the element's row in
 the parameter tables ``fi``/``ff``, ``state`` the elements' modes, ``Data.frc_state``) adds its generalized force to ``Q`` and
 returns ``(potential_energy, dissipated_power, input_power)`` so that the energy balance can be
 closed.  Gravity is not a kind: it is part of every model (``Model.gravity``).
@@ -21,7 +21,7 @@ KINDS = [spring_damper, line_spring_damper, rotational_spring_damper, applied_lo
          rotational_stop]
 KIND_ID = {m.NAME: k for k, m in enumerate(KINDS)}
 
-ARGS = "f, fi, ff, blob, state, q, qd, t, Q"
+ARGS = "f, fi, ff, blob, state, q, qd, frames, t, Q"
 dispatch = build_dispatcher(
     "force_dispatch", KINDS, "evaluate", ARGS, returns="0.0, 0.0, 0.0"
 ).dispatch

@@ -11,14 +11,14 @@ frame)`` (size 0 = component absent); floats ``(u, v)``.
 from __future__ import annotations
 
 from ..jit import kernel
-from ..kinematics import point, rotate
+from ..kinematics import body_rotate, point
 from ..profiles import profile_eval
 
 NAME = "applied_load"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q):
     b = fi[f, 0]
     if b < 0:
         return 0.0, 0.0, 0.0
@@ -26,8 +26,8 @@ def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
     fy = profile_eval(blob[fi[f, 3]:fi[f, 3] + fi[f, 4]], t)[0] if fi[f, 4] > 0 else 0.0
     tau = profile_eval(blob[fi[f, 5]:fi[f, 5] + fi[f, 6]], t)[0] if fi[f, 6] > 0 else 0.0
     if fi[f, 7] == 1:
-        fx, fy = rotate(q[3 * b + 2], fx, fy)
-    _, _, vx, vy, rx, ry, w = point(q, qd, b, ff[f, 0], ff[f, 1])
+        fx, fy = body_rotate(q, frames, b, fx, fy)
+    _, _, vx, vy, rx, ry, w = point(q, qd, frames, b, ff[f, 0], ff[f, 1])
     Q[3 * b] += fx
     Q[3 * b + 1] += fy
     Q[3 * b + 2] += rx * fy - ry * fx + tau

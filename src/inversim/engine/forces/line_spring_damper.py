@@ -12,19 +12,19 @@ stiffness, damping, free_length)``.
 from __future__ import annotations
 
 from ..jit import kernel
-from ..kinematics import point, rotate
+from ..kinematics import body_rotate, point
 
 NAME = "line_spring_damper"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 6], ff[f, 7], ff[f, 8]
-    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[f, 0], ff[f, 1])
-    pax, pay, vax, vay, rax, ray, wa = point(q, qd, ba, ff[f, 2], ff[f, 3])
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, frames, bb, ff[f, 0], ff[f, 1])
+    pax, pay, vax, vay, rax, ray, wa = point(q, qd, frames, ba, ff[f, 2], ff[f, 3])
     if ba >= 0:
-        ax, ay = rotate(q[3 * ba + 2], ff[f, 4], ff[f, 5])
+        ax, ay = body_rotate(q, frames, ba, ff[f, 4], ff[f, 5])
     else:
         ax, ay = ff[f, 4], ff[f, 5]
     dx, dy = pbx - pax, pby - pay

@@ -15,7 +15,7 @@ NAME = "rotational_spring_damper"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, neutral = ff[f, 0], ff[f, 1], ff[f, 2]
     tb = q[3 * bb + 2] if bb >= 0 else 0.0

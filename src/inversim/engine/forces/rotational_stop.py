@@ -27,7 +27,7 @@ NAME = "rotational_stop"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     limit, sigma, k, c = ff[f, 0], ff[f, 1], ff[f, 2], ff[f, 3]
     if state[f] == 0.0:

@@ -18,11 +18,11 @@ NAME = "spring_damper"
 
 
 @kernel(inline=True)
-def evaluate(f, fi, ff, blob, state, q, qd, t, Q):
+def evaluate(f, fi, ff, blob, state, q, qd, frames, t, Q):
     bb, ba = fi[f, 0], fi[f, 1]
     k, c, free = ff[f, 4], ff[f, 5], ff[f, 6]
-    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, bb, ff[f, 0], ff[f, 1])
-    pax, pay, vax, vay, rax, ray, _ = point(q, qd, ba, ff[f, 2], ff[f, 3])
+    pbx, pby, vbx, vby, rbx, rby, _ = point(q, qd, frames, bb, ff[f, 0], ff[f, 1])
+    pax, pay, vax, vay, rax, ray, _ = point(q, qd, frames, ba, ff[f, 2], ff[f, 3])
     dx, dy = pbx - pax, pby - pay
     length = math.hypot(dx, dy)
     if length < 1e-300:
