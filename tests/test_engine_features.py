@@ -401,3 +401,30 @@ def test_result_tables_and_atomic_export(tmp_path):
     assert not [f for f in (tmp_path / "run").iterdir() if f.name.startswith(".")]
     assert result.counters["steps"] > 0 and result.counters["rhs_evaluations"] > 0
     assert "status='success'" in repr(result)
+
+
+def test_memoized_body_frames_never_go_stale():
+    """The kinds share each body's sine and cosine through a memo keyed on the angle: the
+    accelerations at a second state must equal those of a fresh workspace there, and the
+    memo must hold exactly the sine and cosine of the angles last seen."""
+    from inversim.engine.dynamics import accelerations_entry
+    from inversim.engine.types import make_work
+    from inversim.models.chain4 import build
+
+    compiled = build().compile()
+    model, data = compiled.model, compiled.new_data()
+    rng = np.random.default_rng(3)
+    q_a = compiled.q0 + rng.normal(0.0, 0.05, compiled.q0.size)
+    q_b = q_a + rng.normal(0.0, 0.3, q_a.size)
+    qd = rng.normal(0.0, 1.0, q_a.size)
+    reused = make_work(model)
+    out_a, out_b, fresh_b = (np.zeros(q_a.size) for _ in range(3))
+    accelerations_entry(model, data, reused, 0.1, q_a, qd, out_a)
+    accelerations_entry(model, data, reused, 0.1, q_b, qd, out_b)
+    accelerations_entry(model, data, make_work(model), 0.1, q_b, qd, fresh_b)
+    np.testing.assert_array_equal(out_b, fresh_b)
+    assert not np.allclose(out_a, out_b)
+    angles = q_b[2::3]
+    np.testing.assert_array_equal(reused.frames[:, 0], angles)
+    np.testing.assert_allclose(reused.frames[:, 1], np.cos(angles), rtol=0, atol=1e-16)
+    np.testing.assert_allclose(reused.frames[:, 2], np.sin(angles), rtol=0, atol=1e-16)
