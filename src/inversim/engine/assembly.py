@@ -163,11 +163,14 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
             "constraint geometry; an over-constrained model has more independent conditions "
             "than the bodies can meet."
         )
-    A = (J * winv) @ J.T
     v = J @ qd0 + phit
-    qdk = qd0 - winv * (J.T @ np.linalg.lstsq(A, v, rcond=1e-13)[0])
-    J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qdk)
-    vres = np.abs(J @ qdk + phit).max(initial=0.0)
+    vres = np.abs(v).max(initial=0.0)
+    qdk = qd0.copy()
+    if vres > tolerance:  # consistent velocities (a model built at rest, say) stay as given
+        A = (J * winv) @ J.T
+        qdk = qd0 - winv * (J.T @ np.linalg.lstsq(A, v, rcond=1e-13)[0])
+        J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qdk)
+        vres = np.abs(J @ qdk + phit).max(initial=0.0)
     redundant = dependent_constraints(compiled, J, row_con)
     report = AssemblyReport(list(names), q0, qk.copy(), qd0, qdk.copy(), it, float(res),
                             float(vres), redundant)
