@@ -187,6 +187,18 @@ def _find_knot(blob, base, n, value):
     return lo
 
 
+@kernel(inline=True)
+def _ellipse_derivs(blob, p, cu, su):
+    """Point, first and second derivative with respect to v of the elliptic segment at
+    parameter p0 index ``p``, from the cosine and sine of its angle ``u = u0 + direction v``:
+    ``C = c + (a cos u, b sin u)``, ``C' = direction (-a sin u, b cos u)``, ``C'' = c - C``."""
+    a = blob[p + 4]
+    b = blob[p + 5]
+    direction = blob[p + 7]
+    return (blob[p + 2] + a * cu, blob[p + 3] + b * su, -direction * a * su,
+            direction * b * cu, -a * cu, -b * su)
+
+
 @kernel
 def _param_derivs(blob, p, code, j, v):
     """Point, first and second derivative with respect to the curve parameter v.
@@ -194,20 +206,8 @@ def _param_derivs(blob, p, code, j, v):
     ``p`` is the blob index of parameter p0, ``j`` the knot interval that holds v.
     """
     if code == ELLIPTICAL_ARC:
-        a = blob[p + 4]
-        b = blob[p + 5]
-        direction = blob[p + 7]
-        u = blob[p + 6] + direction * v
-        cu = math.cos(u)
-        su = math.sin(u)
-        return (
-            blob[p + 2] + a * cu,
-            blob[p + 3] + b * su,
-            -direction * a * su,
-            direction * b * cu,
-            -a * cu,
-            -b * su,
-        )
+        u = blob[p + 6] + blob[p + 7] * v
+        return _ellipse_derivs(blob, p, math.cos(u), math.sin(u))
     n = int(blob[p])
     piece = int(blob[int(blob[p + 1]) + 3 * n + j])
     q = int(blob[p + 3]) + SPLINE_PIECE_SIZE * piece
@@ -638,10 +638,6 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     frac = (s_local - length0) / (blob[table + n + j + 1] - length0)
     v = _hermite_start(blob, table, n, j, min(max(frac, 0.0), 1.0))
     v_end = blob[table + n - 1]
-    cx = blob[p + 2]
-    cy = blob[p + 3]
-    a = blob[p + 4]
-    b = blob[p + 5]
     direction = blob[p + 7]
     # the angle u = u0 + direction * v is carried as (cos u, sin u) and turned by each
     # (small) Newton step, so that the sine and cosine are called once
@@ -650,14 +646,12 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     su = math.sin(u)
     converged = False
     for _ in range(10):
-        # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum,
-        # with C = c + (a cos u, b sin u), C' = direction (-a sin u, b cos u), C'' = c - C
-        dx = px - (cx + a * cu)
-        dy = py - (cy + b * su)
-        tx = -direction * a * su
-        ty = direction * b * cu
+        # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum
+        x, y, tx, ty, ddx, ddy = _ellipse_derivs(blob, p, cu, su)
+        dx = px - x
+        dy = py - y
         f = tx * dx + ty * dy
-        fp = -a * cu * dx - b * su * dy - (tx * tx + ty * ty)
+        fp = ddx * dx + ddy * dy - (tx * tx + ty * ty)
         if not fp < 0.0:
             return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
         step = -f / fp
@@ -676,8 +670,8 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     j = _find_knot(blob, table, n, v)
     s_local = blob[table + n + j] + _partial_length(blob, p, ELLIPTICAL_ARC, j, blob[table + j],
                                                     v)
-    x, y, tx, ty, kappa = _frame(cx + a * cu, cy + b * su, -direction * a * su,
-                                 direction * b * cu, -a * cu, -b * su)
+    x, y, dx, dy, ddx, ddy = _ellipse_derivs(blob, p, cu, su)
+    x, y, tx, ty, kappa = _frame(x, y, dx, dy, ddx, ddy)
     return True, s_local, x, y, tx, ty, kappa
 
 
