@@ -197,6 +197,12 @@ def _error_norm(K, e_, y, y_new, h, rtol, atol, n_err):
 
 
 @kernel(inline=True)
+def _shrink(err, safety, exponent):
+    """Factor on the step after a rejection with error norm ``err`` (> 1)."""
+    return max(0.2, safety * err ** -exponent)
+
+
+@kernel(inline=True)
 def _marks_a_switch(kind):
     """Whether crossing a guard of this kind changes the law within the right-hand side
     itself, so that a step across it is rejected whatever its length: a curve join (the
@@ -391,7 +397,7 @@ def integrate(
         # crossing: it goes to the event location below, which recomputes it to end there.
         watch = ng > 0 and finite
         if not accurate and not watch:
-            h *= max(0.2, safety * err ** -exponent)
+            h *= _shrink(err, safety, exponent)
             counters[1] += 1
             step_rejected = True
             continue
@@ -441,7 +447,7 @@ def integrate(
                         theta_before = tl
                         event_g = g
         if not accurate and event_g < 0:
-            h *= max(0.2, safety * err ** -exponent)
+            h *= _shrink(err, safety, exponent)
             counters[1] += 1
             step_rejected = True
             continue
@@ -472,13 +478,13 @@ def integrate(
                 if g_start * pre <= 0.0:
                     skip_g = event_g
                     if not accurate:
-                        h *= max(0.2, safety * err ** -exponent)
+                        h *= _shrink(err, safety, exponent)
                         counters[1] += 1
                         step_rejected = True
                     continue
             if adaptive and err_event > 1.0:
                 # the step to the crossing is itself too long for the tolerance
-                h = bracket[0] * max(0.2, safety * err_event ** -exponent)
+                h = bracket[0] * _shrink(err_event, safety, exponent)
                 counters[1] += 1
                 step_rejected = True
                 continue
