@@ -151,8 +151,8 @@ INVERTER_PARAMETERS: list[Parameter] = [
     _p("integrator", "", "dopri5", "1", "1",
        "explicit Runge-Kutta pair with error control: 'dopri5' (Dormand-Prince 5(4)) or "
        "'tsit5' (Tsitouras 5(4))", "simulation", "chosen", choices=("dopri5", "tsit5")),
-    _p("relative_tolerance", "rtol", 1e-7, "1", "1", "integrator relative tolerance",
+    _p("relative_tolerance", "rtol", 1e-6, "1", "1", "integrator relative tolerance",
        "simulation", "chosen", **POSITIVE),
-    _p("absolute_tolerance", "atol", 1e-9, "1", "1", "integrator absolute tolerance",
+    _p("absolute_tolerance", "atol", 1e-8, "1", "1", "integrator absolute tolerance",
        "simulation", "chosen", **POSITIVE),
 ]
