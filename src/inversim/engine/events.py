@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from .dynamics import accelerations, evaluate_constraint, row_velocity
 from .jit import entry, kernel
+from .projection import project
 from .types import (
     GUARD_COORDINATE,
     GUARD_CURVE_JOIN,
@@ -164,6 +165,38 @@ def first_shut_gap(model, data, work, t, q, qd, start, threshold):
         if work.phi[scratch] < threshold:
             return c
     return -1
+
+
+@entry
+def project_and_probe(model, data, work, t, q, qd, tol, max_iter, threshold, qdd):
+    """A restart's first look at a state, in one call from Python instead of three: project
+    ``q`` and ``qd`` (as :func:`~inversim.engine.projection.project`), then the first shut
+    gap (as :func:`first_shut_gap` from 0) and, if there is none, the accelerations into
+    ``qdd`` with the multipliers in ``work.lam``.  Returns ``(gap, m)``: the gap's constraint
+    or -1, and the accelerations' row count (0 if a gap was found)."""
+    project(model, data, work, t, q, qd, tol, max_iter, True)
+    c = first_shut_gap(model, data, work, t, q, qd, 0, threshold)
+    if c >= 0:
+        return c, 0
+    return -1, accelerations(model, data, work, t, q, qd, qdd)
+
+
+@kernel
+def arm_open_gaps(model, data, g_prev):
+    """A gap that was just released or bounced, or a slip that just started, sits at zero, on
+    either side by round-off; count it as open so that its next closing (possibly within the
+    next step) is seen."""
+    for g in range(model.guard_kind.shape[0]):
+        kind = model.guard_kind[g]
+        c = model.guard_index[g]
+        if kind == GUARD_UNILATERAL:
+            armed = data.active[c] == 0
+        elif kind == GUARD_FRICTION:
+            armed = data.active[c] == 1 and data.active[model.con_friction_partner[c]] == 0
+        else:
+            armed = False
+        if armed and abs(g_prev[g]) < 1e-9:
+            g_prev[g] = 1e-300
 
 
 # cached entry points for calls from Python (see inversim.engine.jit)

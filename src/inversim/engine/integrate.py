@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from .dynamics import accelerations
-from .events import EVENT_TIME_TOLERANCE, crossed, guard_single, guard_values
+from .events import EVENT_TIME_TOLERANCE, arm_open_gaps, crossed, guard_single, guard_values
 from .jit import entry, kernel
 from .projection import project
 from .types import GUARD_CURVE_JOIN, GUARD_SEGMENT_END, GUARD_STOP, GUARD_UNILATERAL
@@ -299,7 +299,7 @@ def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
     t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
-    counters, stats, g_prev, ignore_before, cross_end,
+    counters, stats, g_prev, ignore_before, cross_end, restart=0,
 ):
     """Integrate in place from ``t0`` towards ``t_end``.
 
@@ -309,7 +309,11 @@ def integrate(
     position and velocity residual found before projection.  ``g_prev`` holds the guard values
     at ``t0`` on entry and at the returned time on exit.  Crossings located at or before
     ``ignore_before`` are the event just handled seen again through round-off (the reset and
-    projection move a guard that sits at zero by ~1e-16) and are ignored.
+    projection move a guard that sits at zero by ~1e-16) and are ignored.  ``restart`` 1:
+    ``g_prev`` is computed here, at ``t0`` (from the first right-hand side's multipliers);
+    2: the restart after an event, also arming the gaps that sit at zero
+    (:func:`~inversim.engine.events.arm_open_gaps`) and taking the rank of the active rows
+    at ``t0`` as the current one (one call from Python instead of three).
     """
     n = y.shape[0]
     ns = c_.shape[0]
@@ -329,6 +333,11 @@ def integrate(
     t = t0
     rhs(model, data, work, t, y, f0)
     counters[2] += 1
+    if restart > 0:
+        guard_values(model, data, work, t, y, g_prev, True)
+        if restart == 2:
+            arm_open_gaps(model, data, g_prev)
+            counters[4] = work.rank[1]
     span = t_end - t0
     if span <= 0.0:
         return STATUS_DONE, t, h_in, -1, eval_pos, rec_pos

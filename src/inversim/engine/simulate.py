@@ -16,8 +16,7 @@ from .assembly import assemble as assemble_state
 from .dynamics import accelerations_entry as accelerations
 from .dynamics import evaluate_constraint_entry as evaluate_constraint
 from .dynamics import row_velocity_entry as row_velocity
-from .events import first_shut_gap
-from .events import guard_values_entry as guard_values
+from .events import first_shut_gap, project_and_probe
 from .integrate import (
     N_EXTRA,
     STATUS_EVENT,
@@ -195,7 +194,6 @@ def simulate(
     data.frc_state[:] = compiled.force_modes(y)  # stops the initial state penetrates
     segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy(),
                  data.frc_state.copy())]
-    guard_values(model, data, work, t, y, g_prev)
     accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
     counters[4] = work.rank[1]
     if counters[4] > 0:
@@ -208,15 +206,17 @@ def simulate(
         status, message = "failed", driver.unsettled
     n_events = 0
     ignore_before = -math.inf
+    restart = 1  # integrate() computes the guards at the start (2: and re-arms, after an event)
     while status == "success":
         target = stops[stop_i]
         code, t, h_next, g_hit, eval_pos, rec_pos = integrate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
             t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
             t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
-            g_prev, ignore_before, stop_i < len(stops) - 1,
+            g_prev, ignore_before, stop_i < len(stops) - 1, restart,
         )
         ignore_before = -math.inf
+        restart = 0
         if adaptive:
             h = h_next
         if code == STATUS_RECORD_FULL:
@@ -255,9 +255,7 @@ def simulate(
             for entry in impact_losses:
                 if entry[2] is None:
                     entry[2] = out_index
-            guard_values(model, data, work, t, y, g_prev)
-            _arm_open_gaps(model, data, g_prev)
-            counters[4] = work.rank[1]
+            restart = 2
             ignore_before = t + 1e-12 * max(1.0, abs(t))
             if terminal:
                 status = "terminated"
@@ -300,6 +298,9 @@ class _Driver:
         self.rest_velocity = rest_velocity
         self.unsettled: str | None = None  # why settle() failed, if it did
         self.nq = compiled.n_coordinates
+        model = compiled.model
+        self.unilateral = np.nonzero(model.con_unilateral)[0]
+        self.with_friction = [int(c) for c in np.nonzero(model.con_friction_partner >= 0)[0]]
 
     def kinetic(self, y) -> float:
         qd = y[self.nq:2 * self.nq]
@@ -384,41 +385,54 @@ class _Driver:
                 return float(self.work.lam[i])
         return 0.0
 
+    def multipliers(self, m: int) -> np.ndarray:
+        """Every constraint's multiplier (its first row's) from the last accelerations with
+        ``m`` rows; 0 for the inactive ones."""
+        lam = np.zeros(self.model.con_kind.shape[0])
+        if m:
+            rc = self.work.row_con[:m]
+            first = np.empty(m, dtype=bool)
+            first[0] = True
+            np.not_equal(rc[1:], rc[:-1], out=first[1:])  # a constraint's rows are contiguous
+            lam[rc[first]] = self.work.lam[:m][first]
+        return lam
+
     def settle(self, t: float, y, first: bool = False) -> None:
         """Make the mode consistent at ``t``: release unilateral constraints that would pull,
         close gaps that are shut (with an impact if approaching)."""
         model, d, nq = self.model, self.data, self.nq
+        qdd = np.empty(nq)
         for _ in range(4 * max(1, model.con_kind.shape[0])):
-            self.project(t, y)
+            # project, then close the gaps found shut, in constraint order (each impact moves
+            # the state the next gap is measured at); a follower only closes through its own
+            # event, never by being found shut at a restart (its master may have come back far
+            # past its gap).  Projection, the first gap and (none shut) the accelerations are
+            # one call.
+            c, m = project_and_probe(model, d, self.work, t, y[:nq], y[nq:2 * nq], self.tol,
+                                     20, -1e-9, qdd)
             changed = False
-            # close the gaps found shut, in constraint order (each impact moves the state the
-            # next gap is measured at); a follower only closes through its own event, never by
-            # being found shut at a restart (its master may have come back far past its gap)
-            c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], 0, -1e-9)
-            while c >= 0:
-                self.close(int(c), t, y)
-                changed = True
-                c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], c + 1, -1e-9)
-            qdd = np.empty(nq)
-            m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
-            worst, worst_c = -self.lam_tol, -1
-            for c in np.nonzero(model.con_unilateral)[0]:
-                if d.active[c]:
-                    lam = self.multiplier_of(int(c), m)
-                    if lam < worst:
-                        worst, worst_c = lam, int(c)
-            if worst_c >= 0:
-                self.release(worst_c, t, "multiplier negative at start" if first else
-                             "multiplier negative after a mode change", worst)
-                changed = True
-            for c in np.nonzero(model.con_friction_partner >= 0)[0]:
-                c = int(c)
+            if c >= 0:
+                while c >= 0:
+                    self.close(int(c), t, y)
+                    changed = True
+                    c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], c + 1,
+                                       -1e-9)
+                m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
+            lam = self.multipliers(m)
+            held = self.unilateral[d.active[self.unilateral] == 1]
+            if held.size:
+                worst_c = int(held[np.argmin(lam[held])])  # the first of equal ones
+                if lam[worst_c] < -self.lam_tol:
+                    self.release(worst_c, t, "multiplier negative at start" if first else
+                                 "multiplier negative after a mode change", float(lam[worst_c]))
+                    changed = True
+            for c in self.with_friction:
                 p = int(model.con_friction_partner[c])
                 if changed or not d.active[c]:
                     continue
                 if d.active[p]:
-                    lam_n = self.multiplier_of(c, m)
-                    lam_t = self.multiplier_of(p, m)
+                    lam_n = float(lam[c])
+                    lam_t = float(lam[p])
                     if model.con_friction[c] * lam_n - abs(lam_t) < -self.lam_tol:
                         self.slip(c, t, y, lam_t)
                         changed = True
@@ -529,19 +543,6 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
     return (f"; the configuration is near-singular there (smallest relative singular value of "
             f"the constraint Jacobian {ratio:.1e}; nearly dependent: {names}), e.g. a linkage "
             "at a toggle (dead-centre) position")
-
-
-def _arm_open_gaps(model, data, g_prev) -> None:
-    """A gap that was just released or bounced, or a slip that just started, sits at zero, on
-    either side by round-off; count it as open so that its next closing (possibly within the
-    next step) is seen."""
-    for g in range(model.guard_kind.shape[0]):
-        kind = model.guard_kind[g]
-        c = model.guard_index[g]
-        if kind == GUARD_UNILATERAL and not data.active[c] or kind == GUARD_FRICTION and \
-                data.active[c] and not data.active[model.con_friction_partner[c]]:
-            if abs(g_prev[g]) < 1e-9:
-                g_prev[g] = 1e-300
 
 
 def _force_scale(compiled) -> float:
