@@ -96,6 +96,15 @@ def test_default_tolerance_is_converged(default_run):
             assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 1e-5 * abs(b["joints"][j][k])
 
 
+def test_a_crossing_is_reported_once():
+    # at rtol 3e-6 the first-order step across the back roller's curve join (0.424 s) fell
+    # short of it, and the restart reported the same join again 1.2e-10 s later
+    r = run_inversion({"rtol": 3e-6, "atol": 3e-8})
+    joins = [(e.element, e.detail["arc_length"]) for e in r.result.events
+             if e.kind == "curve_join"]
+    assert len(joins) == 4 and len(set(joins)) == 4
+
+
 def test_energy_balance_closes(default_run):
     s = default_run.series
     eb = default_run.result.energy_balance()

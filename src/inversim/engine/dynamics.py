@@ -4,7 +4,7 @@
 diagonal, so the multipliers come from the Schur complement
 ``S lambda = gamma - Phi_q M^-1 Q`` with ``S = Phi_q M^-1 Phi_q^T`` (rows x rows, symmetric
 positive semi-definite) and ``qdd = M^-1 (Q + Phi_q^T lambda)``.  ``S`` is built from the
-compact two-body rows without forming ``Phi_q``.  It is factored by Cholesky; a pivot that
+compact two-body rows without forming ``Phi_q``.  It is factored as ``L D L^T``; a pivot that
 vanishes relative to its diagonal means the active rows are dependent (a redundant constraint
 or a singular pose such as a leg stretched straight), and the solve then falls back to the
 pivoted Cholesky factorization, giving the minimum-norm multipliers, and reports the rank loss.
@@ -190,12 +190,16 @@ def build_schur(model, work, m):
 
 @kernel(inline=True)
 def factor(work, m):
-    """Cholesky factor ``L`` of ``S`` within its envelope, and the reciprocals of its
-    diagonal in ``work.inv_diag`` (divisions are slow).  Returns 0, or 1 at the first pivot
-    that vanishes relative to its diagonal (the rows are dependent: rank loss).
+    """``L D L^T`` factor of ``S`` within its envelope: ``L`` unit lower triangular (its
+    diagonal not stored), the reciprocals of ``D`` in ``work.inv_diag``.  Returns 0, or 1 at
+    the first pivot that vanishes relative to its diagonal (the rows are dependent: rank
+    loss; the pivot is the square of the Cholesky factor's diagonal, so the test is the same).
 
     Row by row: row ``i`` needs only the rows above it, and only its envelope
-    ``first[i] .. i`` is computed (the entries left of it are zero and never read)."""
+    ``first[i] .. i`` is computed (the entries left of it are zero and never read).  No square
+    root: each row's pivot is on the chain the next rows wait for, and a square root there
+    cost about as much as the division (factor and solve of the inverter's 19 and 16 rows:
+    612 and 393 ns against Cholesky's 745 and 446, timed alternately in one process).  While row ``i`` is swept, ``L[i, k]`` holds ``L_ik D_k``."""
     S = work.S
     L = work.L
     first = work.first
@@ -206,21 +210,21 @@ def factor(work, m):
             s = S[i, j]
             for k in range(max(fi, first[j]), j):
                 s -= L[i, k] * L[j, k]
-            L[i, j] = s * inv_diag[j]
+            L[i, j] = s
         d = S[i, i]
         for k in range(fi, i):
-            d -= L[i, k] * L[i, k]
+            lik = L[i, k] * inv_diag[k]
+            d -= lik * L[i, k]
+            L[i, k] = lik
         if d <= RANK_TOLERANCE * max(S[i, i], 1e-300):
             return 1
-        d = np.sqrt(d)
-        L[i, i] = d
         inv_diag[i] = 1.0 / d
     return 0
 
 
 @kernel(inline=True)
 def solve_factored(work, m, b, x):
-    """Solve ``S x = b`` with the Cholesky factor (full rank), within its envelope."""
+    """Solve ``S x = b`` with the ``L D L^T`` factor (full rank), within its envelope."""
     L = work.L
     first = work.first
     inv_diag = work.inv_diag
@@ -228,11 +232,12 @@ def solve_factored(work, m, b, x):
         s = b[i]
         for k in range(first[i], i):
             s -= L[i, k] * x[k]
-        x[i] = s * inv_diag[i]
-    # L^T x = y: once x[i] is final, its row of L is subtracted from the rows before it
+        x[i] = s
+    for i in range(m):
+        x[i] *= inv_diag[i]
+    # L^T x = D^-1 y: once x[i] is final, its row of L is subtracted from the rows before it
     for i in range(m - 1, -1, -1):
-        xi = x[i] * inv_diag[i]
-        x[i] = xi
+        xi = x[i]
         for k in range(first[i], i):
             x[k] -= L[i, k] * xi
 
@@ -469,7 +474,7 @@ def accelerations(model, data, work, t, q, qd, qdd):
 
     Also leaves the energies of the force elements in ``work.energy``, the active rows in
     ``work``, the rank deficiency of the solve in ``work.rank[1]`` and, in ``work.rank[2]``,
-    1 if ``work.L`` is the Cholesky factor of these rows (full rank, no sliding friction).
+    1 if ``work.L`` is the factor of these rows (full rank, no sliding friction).
     """
     applied_forces(model, data, work, t, q, qd)
     m = assemble_rows(model, data, work, t, q, qd)

@@ -537,9 +537,17 @@ def integrate(
             if g_right != g_at and t_right > t_at:
                 t_star = t_at + (t_right - t_at) * g_at / (g_at - g_right)
             across = (t_star - t_at) + 1e-11 + 1e-14 * abs(t)
+            # The estimate can fall short (the far end's value comes from an extension or a
+            # trial with stages past the switch): the restart would then find the guard on
+            # its old side and report the same crossing again (a curve join twice, 1.2e-10 s
+            # apart, on the inverter at rtol 3e-6).  Go on until the guard has crossed.
+            for _ in range(16):
+                for i in range(n):
+                    y[i] = y_new[i] + across * f1[i]
+                if guard_single(model, data, work, event_g, t_at + across, y) * pre <= 0.0:
+                    break
+                across *= 2.0
             t_hit = t_at + across
-            for i in range(n):
-                y[i] = y_new[i] + across * f1[i]
             while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
                 out_y[eval_pos, :] = y
                 eval_pos += 1

@@ -95,7 +95,7 @@ def make_work(model: Model) -> Work:
         tmp_q=np.zeros(nq),
         energy=np.zeros(4),  # potential (springs), dissipated power, input power, gravity pot.
         # rows and rank-deficiency count of the last accelerations; 1 while work.L is the
-        # Cholesky factor of the rows they assembled (assembling rows again clears it)
+        # L D L^T factor of the rows they assembled (assembling rows again clears it)
         rank=np.zeros(3, dtype=np.int64),
         scratch_q=np.zeros(nq),
         scratch_qd=np.zeros(nq),
@@ -106,7 +106,7 @@ def make_work(model: Model) -> Work:
         tmp_rows3=np.zeros(m),
         # the sparsity of S: first column of each row's envelope, the rows acting on each body
         first=np.zeros(m, dtype=np.int64),
-        inv_diag=np.zeros(m),  # reciprocals of the Cholesky factor's diagonal
+        inv_diag=np.zeros(m),  # reciprocals of the factor's D
         body_count=np.zeros(max(int(model.n_bodies), 1), dtype=np.int64),
         body_rows=np.zeros((max(int(model.n_bodies), 1), 2 * m), dtype=np.int64),
         # per body (theta, cos theta, sin theta) of the last angle seen (kinematics.body_frame)
