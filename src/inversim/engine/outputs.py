@@ -17,6 +17,7 @@ from .dynamics import (
 )
 from .jit import entry
 from .projection import project, residuals_of_rows
+from .types import Data
 
 
 @entry
@@ -91,6 +92,25 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         energy_out[p, 3] = work.energy[1]
         energy_out[p, 4] = work.energy[2]
         energy_out[p, 5] = drive
+
+
+@entry
+def evaluate_segments(model, work, bounds, active, con_state, slip_sign, frc_state, ts, ys,
+                      do_project, proj_tol, qdd_out, lam_out, phit_out, gen_out, pos_res,
+                      vel_res, energy_out, drift_out):
+    """:func:`evaluate_outputs` for a whole run in one call from Python: segment ``k`` is
+    the output points ``bounds[k] .. bounds[k + 1]``, evaluated in the mode its event left
+    (``active[k]``, ``con_state[k]``, ``slip_sign[k]``, ``frc_state[k]``, rows of 2-D
+    arrays, changed in place as a run's ``Data`` is)."""
+    for k in range(bounds.shape[0] - 1):
+        a = bounds[k]
+        b = bounds[k + 1]
+        if b <= a:
+            continue
+        data = Data(active[k], con_state[k], slip_sign[k], frc_state[k])
+        evaluate_outputs(model, data, work, ts[a:b], ys[a:b], do_project, proj_tol,
+                         qdd_out[a:b], lam_out[a:b], phit_out[a:b], gen_out[a:b],
+                         pos_res[a:b], vel_res[a:b], energy_out[a:b], drift_out[a:b])
 
 
 @entry

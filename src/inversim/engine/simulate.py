@@ -29,7 +29,7 @@ from .integrate import (
     integrate,
 )
 from .integrators import METHODS
-from .outputs import evaluate_outputs, impact
+from .outputs import evaluate_segments, impact
 from .projection import project_entry as project
 from .result import Event, Result
 from .system import CompiledSystem, System
@@ -567,22 +567,16 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
     energy = np.zeros((n, 6))
     drift = np.zeros(n)
     active = np.zeros((n, nc), dtype=bool)
-    bounds = [s[0] for s in segments[1:]] + [n]
-    from .types import Data
-
-    for (start, mode, warm, slip, frc), end in zip(segments, bounds, strict=True):
-        start = min(start, n)
-        end = min(max(end, start), n)
-        if end <= start:
-            continue
-        d = Data(active=mode.copy(), con_state=warm.copy(), slip_sign=slip.copy(),
-                 frc_state=frc.copy())
-        sl = slice(start, end)
-        ys_seg = np.ascontiguousarray(ys[sl])
-        evaluate_outputs(model, d, work, ts[sl], ys_seg, True, tol, qdd[sl], lam[sl], phit[sl],
-                         gen[sl], pres[sl], vres[sl], energy[sl], drift[sl])
-        ys[sl] = ys_seg
-        active[sl] = mode.astype(bool)
+    starts = np.array([min(seg[0], n) for seg in segments] + [n], dtype=np.int64)
+    bounds = np.maximum.accumulate(starts)  # a segment never ends before it starts
+    modes = np.array([seg[1] for seg in segments])
+    evaluate_segments(model, work, bounds, modes.copy(),
+                      np.array([seg[2] for seg in segments]),
+                      np.array([seg[3] for seg in segments]),
+                      np.array([seg[4] for seg in segments]),
+                      ts, ys, True, tol, qdd, lam, phit, gen, pres, vres, energy, drift)
+    for k in range(len(segments)):
+        active[bounds[k]:bounds[k + 1]] = modes[k].astype(bool)
     loss = np.zeros(n)
     impulse_work = np.zeros(n)
     for _, e, index, w in impact_losses:
