@@ -147,7 +147,6 @@ def simulate(
     model = compiled.model
     data = data if data is not None else compiled.new_data()
     work = make_work(model)
-    nq = compiled.n_coordinates
     report = None
     if assemble:
         q, qd, report = assemble_state(compiled, data, t_start, q0, qd0, fixed=fixed)
@@ -194,8 +193,7 @@ def simulate(
     data.frc_state[:] = compiled.force_modes(y)  # stops the initial state penetrates
     segments = [(0, data.active.copy(), data.con_state.copy(), data.slip_sign.copy(),
                  data.frc_state.copy())]
-    accelerations(model, data, work, t, y[:nq], y[nq:2 * nq], np.empty(nq))
-    counters[4] = work.rank[1]
+    counters[4] = driver.rank  # of the settled mode's rows (the stops' modes change no row)
     if counters[4] > 0:
         events.append(driver.rank_event(t, y, int(counters[4])))
     stops = sorted({tb for tb, _ in compiled.time_breakpoints if t_start < tb < t_end}) + [t_end]
@@ -297,6 +295,7 @@ class _Driver:
         self.tol = tol
         self.rest_velocity = rest_velocity
         self.unsettled: str | None = None  # why settle() failed, if it did
+        self.rank = 0  # rank deficiency of the active rows when settle() last looked
         self.nq = compiled.n_coordinates
         model = compiled.model
         self.unilateral = np.nonzero(model.con_unilateral)[0]
@@ -418,6 +417,7 @@ class _Driver:
                     c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], c + 1,
                                        -1e-9)
                 m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
+            self.rank = int(self.work.rank[1])
             lam = self.multipliers(m)
             held = self.unilateral[d.active[self.unilateral] == 1]
             if held.size:
