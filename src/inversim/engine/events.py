@@ -198,6 +198,3 @@ def arm_open_gaps(model, data, g_prev):
         if armed and abs(g_prev[g]) < 1e-9:
             g_prev[g] = 1e-300
 
-
-# cached entry points for calls from Python (see inversim.engine.jit)
-guard_values_entry = entry(guard_values)
