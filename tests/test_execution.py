@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import threading
 import time
 
 import numpy as np
@@ -12,6 +14,7 @@ import pytest
 from inversim.analysis.evaluator import FunctionEvaluator
 from inversim.analysis.execution import (
     auto_chunk_size,
+    default_start_method,
     evaluate_chunk,
     evaluate_one,
     make_progress,
@@ -130,6 +133,27 @@ def test_pool_pickles_the_evaluator_once_per_worker():
     instances = {(r["metrics"]["pid"], r["metrics"]["instance"]) for r in rows}
     assert os.getpid() not in pids and 1 <= len(pids) <= 2
     assert len(instances) == len(pids)  # one unpickled evaluator per worker, not per chunk
+
+
+def test_the_pool_forks_only_while_no_other_thread_runs():
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("this OS cannot fork")
+    if threading.active_count() == 1:
+        assert default_start_method() == "fork"
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    try:
+        assert default_start_method() == "spawn"  # a lock that thread holds would stay held
+    finally:
+        stop.set()
+        other.join()
+    before = threading.active_count()
+    bar = make_progress("always", 10, 0, "runs")  # tqdm's monitor thread would prevent fork
+    try:
+        assert threading.active_count() == before
+    finally:
+        bar.close()
 
 
 def test_ctrl_c_in_a_worker_keeps_finished_chunks(tmp_path):

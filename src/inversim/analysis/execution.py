@@ -10,8 +10,11 @@ Backends
 ``workers=1`` (and no scheduler)
     Everything runs in the calling process; no pool, no pickling.
 ``workers=N`` (default ``os.cpu_count()``)
-    A :class:`concurrent.futures.ProcessPoolExecutor` with the ``"spawn"`` start method
-    (safe with threads, numba and Dask in the parent, and the same on every OS).  The
+    A :class:`concurrent.futures.ProcessPoolExecutor`, started by ``"fork"`` where the OS
+    has it and the calling process runs no other thread, else by ``"spawn"``
+    (:func:`default_start_method`): a forked worker inherits the imported modules and the
+    numba kernels already loaded, a spawned one imports inversim and loads them again
+    (~1.5 s each; fork with other threads running could leave a lock held in the child).  The
     evaluator is pickled **once** and handed to every worker through the pool initializer,
     not once per run or per chunk.
 ``scheduler="tcp://host:port"`` or a ``distributed.Client``
@@ -48,8 +51,8 @@ import numpy as np
 __all__ = [
     "Chunk",
     "ChunkRows",
-    "DEFAULT_START_METHOD",
     "auto_chunk_size",
+    "default_start_method",
     "evaluate_chunk",
     "evaluate_one",
     "make_progress",
@@ -62,8 +65,25 @@ Chunk = tuple[int, list[tuple[int, dict[str, float]]]]
 #: What a chunk returns: one dict per run, ``{"run_id", "metrics", "error"}``.
 ChunkRows = list[dict[str, Any]]
 
-#: Start method of the local worker pool.
-DEFAULT_START_METHOD = "spawn"
+
+def default_start_method() -> str:
+    """Start method of the local worker pool: ``"fork"`` where the OS offers it and the
+    calling process runs no other thread, otherwise ``"spawn"``.
+
+    A forked worker starts with everything the parent has imported and loaded, including
+    the compiled kernels; a spawned one imports inversim and loads them from numba's cache
+    again, ~1.5 s per worker (a 300-run sweep of the default inversion on 2 workers: 2.7-3.0 s
+    forked, 4.2-4.5 s spawned).  Forking while another thread runs (a Dask client, a monitor
+    thread) can copy a lock that thread holds into the child, where nothing releases it: then
+    spawn.
+    """
+    import multiprocessing as mp
+    import threading
+
+    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+        return "fork"
+    return "spawn"
+
 
 # Chunk-size policy (see auto_chunk_size), from measurements on this code (2 cores, toy
 # busy-loop evaluators, medians of time.perf_counter, out_dir set): the in-worker wrapper
@@ -212,7 +232,9 @@ def make_progress(progress: bool | str, total: int, initial: int = 0, desc: str 
     forced = isinstance(progress, str) and progress.lower() in ("always", "force", "forced")
     if not forced and not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty()):
         return None
-    return tqdm(
+    # without tqdm's monitor thread, so that the pool may still fork (see default_start_method)
+    bar_class = type("ProgressBar", (tqdm,), {"monitor_interval": 0})
+    return bar_class(
         total=total,
         initial=initial,
         unit="run",
@@ -258,7 +280,7 @@ def run_chunks(
     total, initial
         Runs in the whole job and runs already done (for the progress bar).
     start_method
-        Multiprocessing start method of the local pool (default ``"spawn"``).
+        Multiprocessing start method of the local pool (default: :func:`default_start_method`).
 
     Raises
     ------
@@ -293,7 +315,7 @@ def run_chunks(
             for index, pairs in chunks:
                 deliver(index, evaluate_chunk(pairs, evaluator))
             return
-        _run_pool(evaluator, chunks, deliver, n_workers, start_method or DEFAULT_START_METHOD)
+        _run_pool(evaluator, chunks, deliver, n_workers, start_method or default_start_method())
     finally:
         if bar is not None:
             bar.close()

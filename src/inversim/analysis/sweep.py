@@ -1307,7 +1307,9 @@ def run_sweep(
     overwrite
         Replace a different sweep found in ``out_dir`` instead of raising.
     start_method
-        Multiprocessing start method for local workers (default ``"spawn"``).
+        Multiprocessing start method for local workers (default: ``"fork"`` if the process
+        runs no other thread, else ``"spawn"``; see
+        :func:`~inversim.analysis.execution.default_start_method`).
 
     Returns
     -------
