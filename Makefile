@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv test demo lint bench clean clean-cache
+.PHONY: venv test demo lint bench bytecode clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,18 +20,24 @@ lint: $(STAMP)
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
 
-demo: $(STAMP)
+# The editable install leaves inversim's own modules without bytecode, and where
+# PYTHONDONTWRITEBYTECODE is set Python compiles them from source at every start (0.09 s of
+# a fresh chain4 process); compileall writes it (and skips what is up to date).
+bytecode: $(STAMP)
+	$(BIN)/python -m compileall -q src
+
+demo: $(STAMP) bytecode
 	$(BIN)/inversim run --out out/default
 	@echo "results and figures are in out/default/"
 
-bench: $(STAMP)
+bench: $(STAMP) bytecode
 	$(BIN)/python benchmarks/chain4.py --json
 	$(BIN)/python benchmarks/inversion.py --json
 	$(BIN)/python benchmarks/kernels.py --json
 	$(BIN)/python benchmarks/sweep.py --json
 
 clean-cache:  # numba caches kernels per source file: clear after editing engine code
-	find src benchmarks -name '*.nbi' -delete -o -name '*.nbc' -delete
+	find src benchmarks -name '*.nbi' -delete -o -name '*.nbc' -delete -o -name '*.pyc' -delete
 	rm -rf $${INVERSIM_CACHE_DIR:-$$HOME/.cache/inversim}
 
 clean: clean-cache
