@@ -188,6 +188,22 @@ def _find_knot(blob, base, n, value):
 
 
 @kernel(inline=True)
+def _ellipse_angle(blob, p, v):
+    """``(cos u, sin u)`` of the elliptic segment's angle ``u = u0 + direction v`` at its
+    parameter ``v`` (``p`` the blob index of parameter p0)."""
+    u = blob[p + 6] + blob[p + 7] * v
+    return math.cos(u), math.sin(u)
+
+
+@kernel(inline=True)
+def _ellipse_speed(blob, p, cu, su):
+    """``|dC/dv|`` of the elliptic segment where its angle has cosine and sine ``cu, su``."""
+    ax = blob[p + 4] * su
+    by = blob[p + 5] * cu
+    return math.sqrt(ax * ax + by * by)
+
+
+@kernel(inline=True)
 def _ellipse_derivs(blob, p, cu, su):
     """Point, first and second derivative with respect to v of the elliptic segment at
     parameter p0 index ``p``, from the cosine and sine of its angle ``u = u0 + direction v``:
@@ -206,8 +222,8 @@ def _param_derivs(blob, p, code, j, v):
     ``p`` is the blob index of parameter p0, ``j`` the knot interval that holds v.
     """
     if code == ELLIPTICAL_ARC:
-        u = blob[p + 6] + blob[p + 7] * v
-        return _ellipse_derivs(blob, p, math.cos(u), math.sin(u))
+        cu, su = _ellipse_angle(blob, p, v)
+        return _ellipse_derivs(blob, p, cu, su)
     n = int(blob[p])
     piece = int(blob[int(blob[p + 1]) + 3 * n + j])
     q = int(blob[p + 3]) + SPLINE_PIECE_SIZE * piece
@@ -232,10 +248,8 @@ def _param_derivs(blob, p, code, j, v):
 def _speed(blob, p, code, j, v):
     """|dC/dv| of an ellipse or spline segment."""
     if code == ELLIPTICAL_ARC:
-        u = blob[p + 6] + blob[p + 7] * v
-        ax = blob[p + 4] * math.sin(u)
-        by = blob[p + 5] * math.cos(u)
-        return math.sqrt(ax * ax + by * by)
+        cu, su = _ellipse_angle(blob, p, v)
+        return _ellipse_speed(blob, p, cu, su)
     n = int(blob[p])
     piece = int(blob[int(blob[p + 1]) + 3 * n + j])
     q = int(blob[p + 3]) + SPLINE_PIECE_SIZE * piece
@@ -274,18 +288,12 @@ def _ellipse_partial_length(blob, p, v0, v1):
     half = 0.5 * (v1 - v0)
     if abs(half) > _SMALL_TURN:
         return _partial_length_direct(blob, p, ELLIPTICAL_ARC, 0, v0, v1)
-    a = blob[p + 4]
-    b = blob[p + 5]
     direction = blob[p + 7]
-    u = blob[p + 6] + direction * mid
-    cm = math.cos(u)
-    sm = math.sin(u)
+    cm, sm = _ellipse_angle(blob, p, mid)
     total = 0.0
     for i in range(_GL_ORDER):
         cu, su = _turned(cm, sm, direction * half * _GL_NODES[i])
-        ax = a * su
-        by = b * cu
-        total += _GL_WEIGHTS[i] * math.sqrt(ax * ax + by * by)
+        total += _GL_WEIGHTS[i] * _ellipse_speed(blob, p, cu, su)
     return total * half
 
 
@@ -641,9 +649,7 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
     direction = blob[p + 7]
     # the angle u = u0 + direction * v is carried as (cos u, sin u) and turned by each
     # (small) Newton step, so that the sine and cosine are called once
-    u = blob[p + 6] + direction * v
-    cu = math.cos(u)
-    su = math.sin(u)
+    cu, su = _ellipse_angle(blob, p, v)
     converged = False
     for _ in range(10):
         # f = C'.(P - C) = 0 at the foot point; f' = C''.(P - C) - |C'|^2 < 0 at a minimum
@@ -659,9 +665,7 @@ def _ellipse_closest(blob, index, px, py, s_local, tolerance):
         if abs(step) <= _SMALL_TURN:
             cu, su = _turned(cu, su, direction * step)
         else:
-            u = blob[p + 6] + direction * v
-            cu = math.cos(u)
-            su = math.sin(u)
+            cu, su = _ellipse_angle(blob, p, v)
         if abs(step) * math.sqrt(tx * tx + ty * ty) <= tolerance:
             converged = True
             break

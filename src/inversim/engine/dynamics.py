@@ -199,7 +199,8 @@ def factor(work, m):
     ``first[i] .. i`` is computed (the entries left of it are zero and never read).  No square
     root: each row's pivot is on the chain the next rows wait for, and a square root there
     cost about as much as the division (factor and solve of the inverter's 19 and 16 rows:
-    612 and 393 ns against Cholesky's 745 and 446, timed alternately in one process).  While row ``i`` is swept, ``L[i, k]`` holds ``L_ik D_k``."""
+    612 and 393 ns against Cholesky's 745 and 446, timed alternately in one process).
+    While row ``i`` is swept, ``L[i, k]`` holds ``L_ik D_k``."""
     S = work.S
     L = work.L
     first = work.first

@@ -197,4 +197,3 @@ def arm_open_gaps(model, data, g_prev):
             armed = False
         if armed and abs(g_prev[g]) < 1e-9:
             g_prev[g] = 1e-300
-

@@ -307,7 +307,8 @@ def integrate(
     steps, rejected, rhs evaluations, projection iterations, rank deficiency of the
     active rows at the last step; ``stats`` (float): largest
     position and velocity residual found before projection.  ``g_prev`` holds the guard values
-    at ``t0`` on entry and at the returned time on exit.  Crossings located at or before
+    at ``t0`` on entry and at the returned time on exit, except after an event: the reset
+    changes them, and the restart (``restart=2``) computes them anew.  Crossings located at or before
     ``ignore_before`` are the event just handled seen again through round-off (the reset and
     projection move a guard that sits at zero by ~1e-16) and are ignored.  ``restart`` 1:
     ``g_prev`` is computed here, at ``t0`` (from the first right-hand side's multipliers);
@@ -552,7 +553,6 @@ def integrate(
                 out_y[eval_pos, :] = y
                 eval_pos += 1
             counters[0] += 1
-            guard_values(model, data, work, t_hit, y, g_prev)
             if record_steps:
                 rec_t[rec_pos] = t_hit
                 rec_y[rec_pos, :] = y

@@ -379,10 +379,7 @@ class _Driver:
         self.events.append(Event(t, self.c.constraint_names[p], "stick", {}))
 
     def multiplier_of(self, c: int, m: int) -> float:
-        for i in range(m):
-            if self.work.row_con[i] == c:
-                return float(self.work.lam[i])
-        return 0.0
+        return float(self.multipliers(m)[c])
 
     def multipliers(self, m: int) -> np.ndarray:
         """Every constraint's multiplier (its first row's) from the last accelerations with
