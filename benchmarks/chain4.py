@@ -3,7 +3,8 @@
 Run ``python benchmarks/chain4.py`` (a table) or ``python benchmarks/chain4.py --json``.
 
 For each setting of a ladder (adaptive dopri5 with ``rtol`` = 10^(-k/2), ``atol`` =
-``rtol`` x 1e-2; fixed-step rk4 and dopri5 with steps 2 s / n) it measures
+``rtol`` x 1e-2; fixed-step rk4, srk46 -- the stabilized six-stage fourth-order method -- and
+dopri5 with steps 2 s / n) it measures
 
 * the tip error: Euclidean distance (m) of the free end of bar 4 at t = 2 s from the
   reference (an independent minimal-coordinate solution);
@@ -58,9 +59,10 @@ COMPARISON = {  # same machine and problem, tip error <= 1e-6 m (from the issue)
 
 ATOL_FACTOR = 1e-2  # atol = rtol * ATOL_FACTOR for the adaptive runs
 RTOLS = tuple(10.0 ** (-k / 2) for k in range(2, 17))  # 1e-1 ... 1e-8
-STEP_DIVISIONS = (100, 125, 160, 200, 250, 320, 400, 500, 640, 800, 1000)  # step = 2 s / n
+STEP_DIVISIONS = (80, 90, 100, 125, 160, 200, 250, 320, 400, 500, 640, 800, 1000)  # 2 s / n
+FIXED_METHODS = ("rk4", "srk46", "dopri5")
 QUICK_RTOLS = (1e-3, 1e-5)
-QUICK_DIVISIONS = {"rk4": (250, 500), "dopri5": (400,)}
+QUICK_DIVISIONS = {"rk4": (250, 500), "srk46": (100,), "dopri5": (400,)}
 
 
 def settings(quick: bool) -> list[dict]:
@@ -68,7 +70,7 @@ def settings(quick: bool) -> list[dict]:
     rtols = QUICK_RTOLS if quick else RTOLS
     out = [{"method": "dopri5", "rtol": float(f"{r:.3g}"),
             "atol": float(f"{r * ATOL_FACTOR:.3g}")} for r in rtols]
-    for method in ("rk4", "dopri5"):
+    for method in FIXED_METHODS:
         divisions = QUICK_DIVISIONS[method] if quick else STEP_DIVISIONS
         out += [{"method": method, "step": T_END / n} for n in divisions]
     return out

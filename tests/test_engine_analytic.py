@@ -274,3 +274,45 @@ def test_tsit5_against_the_references_and_its_order():
     errors = [abs(simulate(s, 3.0, method="tsit5", step=3.0 / n, t_eval=[3.0])
                   .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in (80, 160)]
     assert 2**5 / 1.3 < errors[0] / errors[1] < 2**5 * 1.3  # halving h: error / 32
+
+
+def test_srk46_order_conditions_stability_and_chain4():
+    """The stabilized six-stage method: the eight fourth-order conditions (from the tableau,
+    not from its design), its stability interval on the negative real axis against RK4's,
+    fourth-order convergence on an analytic solution, and chain4 at a step RK4 cannot take."""
+    from inversim.engine.integrators import METHODS
+
+    tab = METHODS["srk46"]
+    a, b, c = tab.a, tab.b, tab.c
+    assert np.allclose(a.sum(axis=1), c, atol=1e-16) and np.all(np.triu(a) == 0.0)
+    ac = a @ c
+    conditions = [b.sum() - 1, b @ c - 1 / 2, b @ c**2 - 1 / 3, b @ ac - 1 / 6, b @ c**3 - 1 / 4,
+                  b @ (c * ac) - 1 / 8, b @ (a @ c**2) - 1 / 12, b @ (a @ ac) - 1 / 24]
+    assert np.max(np.abs(conditions)) <= 1e-15
+
+    def amplification(tableau, z):  # R(z) = 1 + z b^T (I - z A)^-1 1
+        n = tableau.b.size
+        return 1.0 + z * tableau.b @ np.linalg.solve(np.eye(n) - z * tableau.a, np.ones(n))
+
+    assert max(abs(amplification(tab, z)) for z in np.linspace(-9.0, 0.0, 901)) <= 1.0
+    assert abs(amplification(METHODS["rk4"], -2.9)) > 1.0  # RK4: stable to -2.79 only
+    assert max(abs(amplification(tab, 1j * y)) for y in np.linspace(0.0, 3.5, 351)) <= 1.0
+
+    # x - 1 = 0.2 cos(2 t), an unconstrained oscillator (no projection to blur the order)
+    s = System(gravity=(0.0, 0.0))
+    body = s.add_body("m", 1.0, 1.0, (1.2, 0.0))
+    s.add_spring_damper("k", s.ground, (0.0, 0.0), body, (0.0, 0.0), stiffness=4.0,
+                        free_length=1.0)
+    errors = [abs(simulate(s, 3.0, method="srk46", step=3.0 / n, t_eval=[3.0])
+                  .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in (40, 80)]
+    assert 2**4 / 1.3 < errors[0] / errors[1] < 2**4 * 1.3  # halving h: error / 16
+
+    # chain4 (real eigenvalue ~ -360 1/s): h = 20 ms, -7.2 on the real axis
+    ref = chain4_ref.reference_values()
+    result = simulate(chain4.build(), 2.0, method="srk46", step=0.02, t_eval=[2.0])
+    assert result.status == "success"
+    assert np.linalg.norm(chain4.tip(result)[-1] - ref["tip_final"]) < 1e-6
+    assert result.counters["rhs_evaluations"] == 6 * result.counters["steps"] + 1
+    unstable = simulate(chain4.build(), 2.0, method="rk4", step=0.02, t_eval=[2.0])
+    assert unstable.status == "failed" or np.linalg.norm(
+        chain4.tip(unstable)[-1] - ref["tip_final"]) > 1e-3

@@ -62,7 +62,13 @@ class AssemblyReport:
         return "\n".join(lines)
 
 
-def _rows(compiled, data, work, t, q, qd):
+CERTIFIED = 1e8  # trace(G^-1) below which the rows are certainly independent
+
+
+def _rows(compiled, data, work, t, q, qd, probe=None):
+    """Dense active rows ``J, phi, phit, row_con`` at ``(t, q, qd)``; ``probe`` (3 floats)
+    receives the largest position and velocity residuals and the Gram certificate of
+    :func:`~inversim.engine.outputs.dense_rows`."""
     model = compiled.model
     rows = model.max_rows
     nq = model.mass.shape[0]
@@ -70,7 +76,8 @@ def _rows(compiled, data, work, t, q, qd):
     phi = np.zeros(rows)
     phit = np.zeros(rows)
     row_con = np.zeros(rows, dtype=np.int64)
-    m = dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con)
+    probe = np.zeros(3) if probe is None else probe
+    m = dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con, probe)
     return J[:m], phi[:m], phit[:m], row_con[:m]
 
 
@@ -83,9 +90,18 @@ def normalized_svd(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dependent_constraints(compiled, J: np.ndarray, row_con: np.ndarray,
-                          tol: float = 1e-9) -> list[str]:
-    """Names of the constraints whose rows take part in a linear dependence of ``J``."""
+                          tol: float = 1e-9, gram_inverse_trace: float = np.inf) -> list[str]:
+    """Names of the constraints whose rows take part in a linear dependence of ``J``
+    (singular values of the row-scaled ``J`` below ``tol`` times the largest).
+
+    ``gram_inverse_trace`` (from :func:`_rows`) spares the SVD when it certifies the rows
+    independent: ``sigma_min^2 >= 1 / trace(G^-1)``, and below ``CERTIFIED`` that is
+    ``sigma_min >= 1e-4``, more than ``tol sigma_max`` for ``tol <= 1e-5`` (unit rows:
+    ``sigma_max <= sqrt(rows)``, so up to 1e8 rows); the inverse is accurate to
+    ``cond(G) eps`` there."""
     if J.shape[0] == 0:
+        return []
+    if tol <= 1e-5 and gram_inverse_trace < CERTIFIED:
         return []
     u, s = normalized_svd(J)
     null = u[:, s.size:] if s.size < J.shape[0] else np.zeros((J.shape[0], 0))
@@ -100,7 +116,8 @@ def dependent_constraints(compiled, J: np.ndarray, row_con: np.ndarray,
 
 def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
              length_scale: float | None = None, tolerance: float = 1e-12,
-             max_iterations: int = 100) -> tuple[np.ndarray, np.ndarray, AssemblyReport]:
+             max_iterations: int = 100, work=None
+             ) -> tuple[np.ndarray, np.ndarray, AssemblyReport]:
     """Move ``q``/``qd`` (default: the bodies' initial values) onto the active constraints.
 
     Parameters
@@ -112,6 +129,8 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
         Coordinates (``"body.x"``, ``"body.y"``, ``"body.theta"``) to keep (nearly) in place.
     length_scale : float, optional
         m; default: the largest marker distance from a centre of mass (at least 1 cm).
+    work : Work, optional
+        Scratch arrays of ``compiled.model`` to use (default: new ones).
 
     Returns
     -------
@@ -119,13 +138,12 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
     """
     model = compiled.model
     data = data if data is not None else compiled.new_data()
-    work = make_work(model)
+    work = make_work(model) if work is None else work
     q0 = np.array(compiled.q0 if q is None else q, dtype=float)
     qd0 = np.array(compiled.qd0 if qd is None else qd, dtype=float)
     nq = q0.size
     if length_scale is None:
-        spans = [np.hypot(*p) for b in compiled.system.bodies for p in b.markers.values()]
-        length_scale = max(max(spans, default=0.1), 0.01)
+        length_scale = compiled.marker_span
     winv = np.ones(nq)
     winv[2::3] = 1.0 / length_scale**2
     names = compiled.coordinate_names
@@ -134,8 +152,9 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
             raise AssemblyError(f"fixed coordinate {f!r} does not exist; valid: {', '.join(names)}")
         winv[names.index(f)] *= 1e-6
     qk = q0.copy()
-    J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qd0)
-    res = np.abs(phi).max(initial=0.0)
+    probe = np.zeros(3)
+    J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qd0, probe)
+    res = probe[0]
     it = 0
     while res > tolerance and it < max_iterations:
         A = (J * winv) @ J.T
@@ -143,8 +162,8 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
         alpha = 1.0
         while True:
             trial = qk - alpha * step
-            Jt, pt, ptt, rct = _rows(compiled, data, work, t, trial, qd0)
-            rt = np.abs(pt).max(initial=0.0)
+            Jt, pt, ptt, rct = _rows(compiled, data, work, t, trial, qd0, probe)
+            rt = probe[0]
             if rt < res or alpha < 1e-4:
                 break
             alpha *= 0.5
@@ -163,15 +182,14 @@ def assemble(compiled, data=None, t: float = 0.0, q=None, qd=None, *, fixed=(),
             "constraint geometry; an over-constrained model has more independent conditions "
             "than the bodies can meet."
         )
-    v = J @ qd0 + phit
-    vres = np.abs(v).max(initial=0.0)
+    vres = probe[1]  # of the rows just evaluated, at qk and qd0
     qdk = qd0.copy()
     if vres > tolerance:  # consistent velocities (a model built at rest, say) stay as given
         A = (J * winv) @ J.T
-        qdk = qd0 - winv * (J.T @ np.linalg.lstsq(A, v, rcond=1e-13)[0])
-        J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qdk)
-        vres = np.abs(J @ qdk + phit).max(initial=0.0)
-    redundant = dependent_constraints(compiled, J, row_con)
+        qdk = qd0 - winv * (J.T @ np.linalg.lstsq(A, J @ qd0 + phit, rcond=1e-13)[0])
+        J, phi, phit, row_con = _rows(compiled, data, work, t, qk, qdk, probe)
+        vres = probe[1]
+    redundant = dependent_constraints(compiled, J, row_con, gram_inverse_trace=probe[2])
     report = AssemblyReport(list(names), q0, qk.copy(), qd0, qdk.copy(), it, float(res),
                             float(vres), redundant)
     return qk, qdk, report

@@ -34,7 +34,11 @@ numba keys each cache on its own source file: after editing a kernel, clear the 
 
 from __future__ import annotations
 
-from numba import njit
+from . import _process
+
+_process.prepare()  # before numba: its BLAS probe, and the exit (see _process)
+
+from numba import njit  # noqa: E402
 
 KERNEL_OPTIONS = {"cache": True, "_nrt": False, "fastmath": {"reassoc", "contract"}}
 

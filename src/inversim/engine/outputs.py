@@ -7,6 +7,8 @@ constraint force each constraint applies to each of its two bodies, residuals, a
 
 from __future__ import annotations
 
+import math
+
 from .dynamics import (
     accelerations,
     add_transpose,
@@ -15,27 +17,89 @@ from .dynamics import (
     jac_times,
     solve_schur,
 )
-from .jit import entry
+from .jit import entry, kernel
 from .projection import project, residuals_of_rows
 from .types import Data
 
 
 @entry
-def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con):
-    """Active rows as a dense Jacobian ``J`` (rows x nq) with ``phi``, ``phit``; returns m."""
+def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con, probe):
+    """Active rows as a dense Jacobian ``J`` (rows x nq) with ``phi``, ``phit``; returns m.
+
+    ``probe`` receives ``max |phi|``, ``max |J qd + phit|`` and ``trace(G^-1)`` of the Gram
+    matrix ``G`` of the rows scaled to unit length (``inf`` if ``G`` is not positive
+    definite in floating point): ``1 / trace(G^-1)`` is a lower bound on ``G``'s smallest
+    eigenvalue, so a small trace certifies independent rows without an SVD
+    (:func:`inversim.engine.assembly.dependent_constraints`).  ``work.S``, ``work.L`` and
+    ``work.tmp_rows`` are overwritten.
+    """
     m = assemble_rows(model, data, work, t, q, qd)
+    res = 0.0
+    vres = 0.0
     for i in range(m):
         for k in range(J.shape[1]):
             J[i, k] = 0.0
+        v = work.phit[i]
         for slot in range(2):
             b = work.rows_body[i, slot]
             if b >= 0:
                 for k in range(3):
                     J[i, 3 * b + k] += work.jac[i, 3 * slot + k]
+        for k in range(J.shape[1]):
+            v += J[i, k] * qd[k]
         phi[i] = work.phi[i]
         phit[i] = work.phit[i]
         row_con[i] = work.row_con[i]
+        res = max(res, abs(phi[i]))
+        vres = max(vres, abs(v))
+    probe[0] = res
+    probe[1] = vres
+    probe[2] = _gram_inverse_trace(work, J, m)
     return m
+
+
+@kernel(inline=True)
+def _gram_inverse_trace(work, J, m):
+    """``trace(G^-1)``, ``G`` the Gram matrix of the first ``m`` rows of ``J`` scaled to unit
+    length, by a Cholesky factor ``G = C C^T`` (``trace(G^-1) = ||C^-1||_F^2``); ``inf``
+    if a row vanishes or a pivot is not positive."""
+    G = work.S
+    C = work.L
+    col = work.tmp_rows
+    n = J.shape[1]
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += J[i, k] * J[i, k]
+        if not s > 0.0:
+            return math.inf
+        col[i] = 1.0 / math.sqrt(s)
+    for i in range(m):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            G[i, j] = s * col[i] * col[j]
+    for i in range(m):
+        for j in range(i + 1):
+            s = G[i, j]
+            for k in range(j):
+                s -= C[i, k] * C[j, k]
+            if i == j:
+                if not s > 0.0:
+                    return math.inf
+                C[i, i] = math.sqrt(s)
+            else:
+                C[i, j] = s / C[j, j]
+    trace = 0.0
+    for e in range(m):  # column e of C^-1 by forward substitution (zero above e)
+        for i in range(e, m):
+            s = 1.0 if i == e else 0.0
+            for k in range(e, i):
+                s -= C[i, k] * col[k]
+            col[i] = s / C[i, i]
+            trace += col[i] * col[i]
+    return trace
 
 
 @entry

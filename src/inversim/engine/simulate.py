@@ -88,9 +88,12 @@ def simulate(
         End time, s.
     t_eval : array_like, optional
         Output times (within ``[t_start, t_end]``, increasing); by default every accepted step.
-    method : {"dopri5", "tsit5", "rk4"}
+    method : {"dopri5", "tsit5", "rk4", "srk46"}
         Dormand-Prince 5(4) or Tsitouras 5(4) with error control (``rtol``, ``atol``), or
-        classical Runge-Kutta with the fixed ``step``.  ``step`` with an adaptive method
+        with the fixed ``step``: classical Runge-Kutta, or ``srk46`` (fourth order, six
+        stages, stable on the negative real axis to ``h lambda = -9.03`` against RK4's
+        -2.79: for steps limited by a stiff damped mode, see
+        :mod:`~inversim.engine.integrators.srk46`).  ``step`` with an adaptive method
         fixes its step too.
     max_step : float
         Largest step, s (adaptive methods).
@@ -149,7 +152,8 @@ def simulate(
     work = make_work(model)
     report = None
     if assemble:
-        q, qd, report = assemble_state(compiled, data, t_start, q0, qd0, fixed=fixed)
+        q, qd, report = assemble_state(compiled, data, t_start, q0, qd0, fixed=fixed,
+                                       work=work)
     else:
         q = np.array(compiled.q0 if q0 is None else q0, dtype=float)
         qd = np.array(compiled.qd0 if qd0 is None else qd0, dtype=float)

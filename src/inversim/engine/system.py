@@ -28,6 +28,7 @@ A pendulum: a 1 m bar hinged at its top to ground.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -753,6 +754,13 @@ class CompiledSystem:
     @property
     def n_coordinates(self) -> int:
         return self.model.mass.shape[0]
+
+    @functools.cached_property
+    def marker_span(self) -> float:
+        """m: the largest distance of a marker from its body's centre of mass, at least
+        1 cm (0.1 m without markers); assembly's default length scale for angles."""
+        spans = [float(np.hypot(*p)) for b in self.system.bodies for p in b.markers.values()]
+        return max(max(spans, default=0.1), 0.01)
 
     def new_data(self) -> Data:
         """Fresh mode flags and warm starts (the initial ones)."""

@@ -12,6 +12,8 @@ Tableau = namedtuple("Tableau", ["name", "c", "a", "b", "e", "p", "error_order",
 (``stages x degree``; empty means cubic Hermite on the step's end values); ``error_order``:
 the exponent in the step-size controller (the lower order + 1)."""
 
-from . import dopri5, rk4, tsit5  # noqa: E402
+from . import dopri5, rk4, srk46, tsit5  # noqa: E402
 
-METHODS = {"dopri5": dopri5.TABLEAU, "tsit5": tsit5.TABLEAU, "rk4": rk4.TABLEAU}
+METHODS = {
+    "dopri5": dopri5.TABLEAU, "tsit5": tsit5.TABLEAU, "rk4": rk4.TABLEAU, "srk46": srk46.TABLEAU,
+}
