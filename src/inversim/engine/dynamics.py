@@ -59,6 +59,16 @@ def applied_forces(model, data, work, t, q, qd):
 @kernel
 def assemble_rows(model, data, work, t, q, qd):
     """Evaluate every active constraint into the compact rows of ``work``; return the count."""
+    return assemble_rows_inline(model, data, work, t, q, qd)
+
+
+@kernel(inline=True)
+def assemble_rows_inline(model, data, work, t, q, qd):
+    """:func:`assemble_rows` inlined into the hot callers (the accelerations, the projection).
+
+    A call between compiled kernels passes every array of the ``Model``/``Data``/``Work``
+    tuples as separate words (~400 stores), which was ~30 % of chain4's compiled time when
+    the right-hand side made three such calls; inlined, it makes one."""
     work.rank[2] = 0  # work.L no longer factors these rows
     r = 0
     ck = model.con_kind
@@ -478,7 +488,7 @@ def accelerations(model, data, work, t, q, qd, qdd):
     1 if ``work.L`` is the factor of these rows (full rank, no sliding friction).
     """
     applied_forces(model, data, work, t, q, qd)
-    m = assemble_rows(model, data, work, t, q, qd)
+    m = assemble_rows_inline(model, data, work, t, q, qd)
     inv = model.inv_mass
     tmp = work.tmp_q
     for k in range(q.shape[0]):

@@ -122,6 +122,7 @@ def guard_values(model, data, work, t, y, out, fresh=False):
         for g in range(ng):
             if needs_multipliers(model, data, g):
                 m = accelerations(model, data, work, t, q, qd, work.scratch_qd)
+                fresh = True  # at this state now: its warm starts are current as well
                 break
     for g in range(ng):
         out[g] = guard_value(model, data, work, g, t, q, qd, m, fresh)

@@ -12,12 +12,13 @@ along as quadratures so that the energy balance can be closed to the integration
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
 from .dynamics import accelerations
 from .events import EVENT_TIME_TOLERANCE, arm_open_gaps, crossed, guard_single, guard_values
-from .jit import entry, kernel
+from .jit import kernel
 from .projection import project
 from .types import GUARD_CURVE_JOIN, GUARD_SEGMENT_END, GUARD_STOP, GUARD_UNILATERAL
 
@@ -33,7 +34,7 @@ STATUS_PROJECTION_FAILED = -4
 N_EXTRA = 3  # work integrals appended to the state
 
 
-@kernel
+@kernel(inline=True)  # one call fewer per stage (see dynamics.assemble_rows_inline)
 def rhs(model, data, work, t, y, ydot):
     """``ydot = f(t, y)``; leaves the multipliers of ``(t, y)`` in ``work.lam``."""
     nq = model.mass.shape[0]
@@ -92,6 +93,14 @@ def _project_step(model, data, work, t, y, tol, max_iter, counters, stats, rows_
     return converged
 
 
+@kernel(inline=True)
+def _copy_row(dest, row, src):
+    """``dest[row, :] = src`` without the temporary copy numba makes for a slice assignment
+    (the loop is a kernel: it may not allocate)."""
+    for i in range(src.shape[0]):
+        dest[row, i] = src[i]
+
+
 @kernel
 def dense(y0, y1, f0, f1, K, p, h, theta, out):
     """Continuous extension at ``t0 + theta h``: the tableau's, or cubic Hermite."""
@@ -100,15 +109,17 @@ def dense(y0, y1, f0, f1, K, p, h, theta, out):
         ns = p.shape[0]
         deg = p.shape[1]
         for i in range(n):
-            s = 0.0
-            for k in range(ns):
-                coef = 0.0
-                tp = theta
-                for j in range(deg):
-                    coef += p[k, j] * tp
-                    tp *= theta
-                s += K[k, i] * coef
-            out[i] = y0[i] + h * s
+            out[i] = y0[i]
+        for k in range(ns):  # each stage's weight once, not once per component
+            coef = 0.0
+            tp = theta
+            for j in range(deg):
+                coef += p[k, j] * tp
+                tp *= theta
+            coef *= h
+            if coef != 0.0:
+                for i in range(n):
+                    out[i] += coef * K[k, i]
     else:
         t2 = theta * theta
         t3 = t2 * theta
@@ -120,9 +131,10 @@ def dense(y0, y1, f0, f1, K, p, h, theta, out):
             out[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i]
 
 
-@entry  # allocates
-def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span):
-    """Hairer-Wanner's starting step (as scipy's ``select_initial_step``)."""
+@kernel
+def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_span, y1, f1):
+    """Hairer-Wanner's starting step (as scipy's ``select_initial_step``); ``y1``, ``f1``
+    scratch."""
     n = y0.shape[0]
     d0 = 0.0
     d1 = 0.0
@@ -134,8 +146,8 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
     d1 = math.sqrt(d1 / n)
     h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
     h0 = min(h0, t_span, max_step)
-    y1 = y0 + h0 * f0
-    f1 = np.empty(n)
+    for i in range(n):
+        y1[i] = y0[i] + h0 * f0[i]
     rhs(model, data, work, t0 + h0, y1, f1)
     d2 = 0.0
     for i in range(n):
@@ -294,14 +306,29 @@ def _other_crossing(model, data, work, g_event, t, h, y, y_new, f0, f1, K, p_, g
     return False
 
 
-@entry
+StepScratch = namedtuple("StepScratch", ["K", "y_new", "y_stage", "f0", "f1", "ytmp",
+                                         "g_new", "ignored", "bracket"])
+"""Scratch arrays of :func:`integrate` (from :func:`step_scratch`): passed in, so that the
+loop is a kernel without numba's reference counting (which, around each call it made, cost
+~7 % of chain4's compiled time)."""
+
+
+def step_scratch(n_stages: int, n_state: int, n_guards: int) -> StepScratch:
+    g = max(n_guards, 1)
+    return StepScratch(np.zeros((n_stages, n_state)), np.zeros(n_state), np.zeros(n_state),
+                       np.zeros(n_state), np.zeros(n_state), np.zeros(n_state), np.zeros(g),
+                       np.zeros(g, dtype=np.int64), np.zeros(4))
+
+
+@kernel
 def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
     t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
-    counters, stats, g_prev, ignore_before, cross_end, restart=0,
+    counters, stats, g_prev, ignore_before, cross_end, restart, scratch,
 ):
-    """Integrate in place from ``t0`` towards ``t_end``.
+    """Integrate in place from ``t0`` towards ``t_end``; ``scratch`` a :class:`StepScratch`
+    for this tableau's stage count, the state's size and the model's guards.
 
     Returns ``(status, t, h_next, event_guard, eval_pos, rec_pos)``.  ``counters`` (int64):
     steps, rejected, rhs evaluations, projection iterations, rank deficiency of the
@@ -321,16 +348,21 @@ def integrate(
     nq = model.mass.shape[0]
     ng = model.guard_kind.shape[0]
     n_err = 2 * nq
-    K = np.zeros((ns, n))
-    y_new = np.empty(n)
-    y_stage = np.empty(n)
-    f0 = np.empty(n)
-    f1 = np.empty(n)
-    ytmp = np.empty(n)
-    g_new = np.empty(max(ng, 1))
-    ignored = np.zeros(max(ng, 1), dtype=np.int64)  # crossings at the start, this step
+    K = scratch.K
+    for s in range(ns):
+        for i in range(n):
+            K[s, i] = 0.0
+    y_new = scratch.y_new
+    y_stage = scratch.y_stage
+    f0 = scratch.f0
+    f1 = scratch.f1
+    ytmp = scratch.ytmp
+    g_new = scratch.g_new
+    ignored = scratch.ignored  # crossings at the start, this step
+    for g in range(ignored.shape[0]):
+        ignored[g] = 0
     skip_g = -1  # a guard whose crossing the event location below put at the start
-    bracket = np.empty(4)
+    bracket = scratch.bracket
     t = t0
     rhs(model, data, work, t, y, f0)
     counters[2] += 1
@@ -344,7 +376,7 @@ def integrate(
         return STATUS_DONE, t, h_in, -1, eval_pos, rec_pos
     if adaptive:
         h = h_in if h_in > 0.0 else initial_step(
-            model, data, work, t, y, f0, error_order, rtol, atol, max_step, span)
+            model, data, work, t, y, f0, error_order, rtol, atol, max_step, span, y_new, f1)
     else:
         h = h_in
     h = min(h, max_step)
@@ -520,7 +552,7 @@ def integrate(
                 while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
                     theta = (t_eval[eval_pos] - t) / h_event
                     dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
-                    out_y[eval_pos, :] = ytmp
+                    _copy_row(out_y, eval_pos, ytmp)
                     eval_pos += 1
             else:
                 for i in range(n):
@@ -550,12 +582,12 @@ def integrate(
                 across *= 2.0
             t_hit = t_at + across
             while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
-                out_y[eval_pos, :] = y
+                _copy_row(out_y, eval_pos, y)
                 eval_pos += 1
             counters[0] += 1
             if record_steps:
                 rec_t[rec_pos] = t_hit
-                rec_y[rec_pos, :] = y
+                _copy_row(rec_y, rec_pos, y)
                 rec_pos += 1
             # restart with the step that reached the switch (a rejected one's length was the
             # controller's choice before the switch spoilt its estimate)
@@ -565,7 +597,7 @@ def integrate(
         while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_new:
             theta = (t_eval[eval_pos] - t) / h
             dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
-            out_y[eval_pos, :] = ytmp
+            _copy_row(out_y, eval_pos, ytmp)
             eval_pos += 1
         # accept, then (adaptive: the fixed step's end is projected already) project onto
         # the constraints
@@ -591,7 +623,7 @@ def integrate(
         skip_g = -1
         if record_steps:
             rec_t[rec_pos] = t
-            rec_y[rec_pos, :] = y
+            _copy_row(rec_y, rec_pos, y)
             rec_pos += 1
         if work.rank[1] != counters[4]:
             counters[4] = work.rank[1]
@@ -611,7 +643,7 @@ def integrate(
         for i in range(n):
             y[i] += (t_past - t) * f0[i]
         while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_past:
-            out_y[eval_pos, :] = y
+            _copy_row(out_y, eval_pos, y)
             eval_pos += 1
         t = t_past
     return STATUS_DONE, t, h, -1, eval_pos, rec_pos

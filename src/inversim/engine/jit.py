@@ -14,9 +14,10 @@ Every kernel is compiled once per machine and loaded from numba's on-disk cache 
     lives in :class:`~inversim.engine.types.Work`, preallocated.
 
 :func:`entry`
-    The functions Python calls, and the few that allocate (the stepping loop's stage
-    arrays, the eigen-decomposition of a rank-deficient solve).  Ordinary numba functions;
-    a kernel called from them is linked in and costs no reference counting.
+    A few functions Python calls (the output evaluation, the impact, the dense rows for
+    assembly).  Ordinary numba functions; a kernel called from them is linked in and costs
+    no reference counting.  Kernels are called from Python directly too (the stepping
+    loop, with its scratch arrays passed in).
 
 Kernels are compiled with two of LLVM's fast-math flags, ``reassoc`` and ``contract``: sums
 may be reordered (so that dot products in the Cholesky factor and the stage combinations

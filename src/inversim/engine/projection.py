@@ -42,19 +42,37 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True, rows_re
     for k in range(nq):
         neg_inv[k] = -model.inv_mass[k]
     factored = False
+    need_rows = True
+    m = 0
     if rows_ready:
         m = work.rank[0]
         factored = work.rank[2] == 1
-    else:
-        m = assemble_rows(model, data, work, t, q, qd)
-    work.rank[2] = 0  # work.L will hold the projection's factor
-    before = max_abs(work.phi, m)
-    after = before
+        need_rows = False
+    before = 0.0
+    after = 0.0
     it = 0
     converged = True
-    if m == 0:
-        return 0.0, 0.0, 0.0, 0, True
-    while after > tol:
+    while True:
+        if need_rows:
+            m = assemble_rows(model, data, work, t, q, qd)
+        need_rows = True
+        previous = after
+        after = max_abs(work.phi, m)
+        if it == 0:
+            work.rank[2] = 0  # work.L will hold the projection's factor
+            before = after
+            if m == 0:
+                return 0.0, 0.0, 0.0, 0, True
+        else:
+            if after > 0.1 * previous:
+                factored = False  # slow: use the current Jacobian from now on
+            if after > 0.5 * previous and after > 1e3 * tol:
+                # no longer converging quadratically: the pose is singular or the step was bad
+                if it >= 3:
+                    converged = after <= tol
+                    break
+        if after <= tol:
+            break
         if it >= max_iter:
             converged = False
             break
@@ -64,16 +82,6 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True, rows_re
         factored = deficient == 0
         add_transpose(work, work.jac, m, work.rhs, neg_inv, q)
         it += 1
-        previous = after
-        m = assemble_rows(model, data, work, t, q, qd)
-        after = max_abs(work.phi, m)
-        if after > 0.1 * previous:
-            factored = False  # slow: use the current Jacobian from now on
-        if after > 0.5 * previous and after > 1e3 * tol:
-            # no longer converging quadratically: the pose is singular or the step was bad
-            if it >= 3:
-                converged = after <= tol
-                break
     if not velocities:
         return before, after, 0.0, it, converged
     if not factored:

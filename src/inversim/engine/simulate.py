@@ -27,6 +27,7 @@ from .integrate import (
     STATUS_RECORD_FULL,
     STATUS_STEP_TOO_SMALL,
     integrate,
+    step_scratch,
 )
 from .integrators import METHODS
 from .outputs import evaluate_segments, impact
@@ -181,6 +182,7 @@ def simulate(
     stats = np.zeros(2)
     ng = model.guard_kind.shape[0]
     g_prev = np.zeros(max(ng, 1))
+    scratch = step_scratch(tab.c.shape[0], ny, ng)
     events: list[Event] = []
     impact_losses: list[list] = []  # [time, energy lost, first output after, drive work]
     scale = _force_scale(compiled)
@@ -215,7 +217,7 @@ def simulate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
             t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
             t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
-            g_prev, ignore_before, stop_i < len(stops) - 1, restart,
+            g_prev, ignore_before, stop_i < len(stops) - 1, restart, scratch,
         )
         ignore_before = -math.inf
         restart = 0
