@@ -56,34 +56,51 @@ def applied_forces(model, data, work, t, q, qd):
     work.energy[3] = grav_pot
 
 
-@kernel
+@kernel(inline=True)
 def assemble_rows(model, data, work, t, q, qd):
-    """Evaluate every active constraint into the compact rows of ``work``; return the count."""
-    return assemble_rows_inline(model, data, work, t, q, qd)
+    """Evaluate every active constraint into the compact rows of ``work``; return the count.
+
+    A call between compiled kernels passes every field of every array of the ``Model``/
+    ``Data``/``Work`` tuples as a separate word (~400 stores, ~0.2 us): this wrapper is
+    inlined into its callers and calls the compiled :func:`_rows_compiled` with only the
+    arrays the kinds read and write (~120 words)."""
+    return _rows_compiled(
+        model.con_kind, model.con_rows, data.active, model.con_int, model.con_float,
+        model.blob, q, qd, work.frames, t, data.con_state, work.rows_body, work.jac, work.phi,
+        work.phit, work.gamma, work.row_con, work.rank)
+
+
+@kernel
+def _rows_compiled(con_kind, con_rows, active, con_int, con_float, blob, q, qd, frames, t,
+                   con_state, rows_body, jac, phi, phit, gamma, row_con, rank):
+    return _rows(con_kind, con_rows, active, con_int, con_float, blob, q, qd, frames, t,
+                 con_state, rows_body, jac, phi, phit, gamma, row_con, rank)
 
 
 @kernel(inline=True)
 def assemble_rows_inline(model, data, work, t, q, qd):
-    """:func:`assemble_rows` inlined into the hot callers (the accelerations, the projection).
+    """:func:`assemble_rows` with the kinds inlined, for the accelerations (one call fewer
+    per right-hand side: with three calls between kernels, those were ~30 % of chain4's
+    compiled time)."""
+    return _rows(
+        model.con_kind, model.con_rows, data.active, model.con_int, model.con_float,
+        model.blob, q, qd, work.frames, t, data.con_state, work.rows_body, work.jac, work.phi,
+        work.phit, work.gamma, work.row_con, work.rank)
 
-    A call between compiled kernels passes every array of the ``Model``/``Data``/``Work``
-    tuples as separate words (~400 stores), which was ~30 % of chain4's compiled time when
-    the right-hand side made three such calls; inlined, it makes one."""
-    work.rank[2] = 0  # work.L no longer factors these rows
+
+@kernel(inline=True)
+def _rows(con_kind, con_rows, active, con_int, con_float, blob, q, qd, frames, t, con_state,
+          rows_body, jac, phi, phit, gamma, row_con, rank):
+    rank[2] = 0  # work.L no longer factors these rows
     r = 0
-    ck = model.con_kind
-    cr = model.con_rows
-    act = data.active
-    for c in range(ck.shape[0]):
-        if act[c] == 0:
+    for c in range(con_kind.shape[0]):
+        if active[c] == 0:
             continue
-        constraint_dispatch(
-            ck[c], model.con_int, model.con_float, model.blob, q, qd, work.frames, t,
-            data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
-        )
-        for k in range(cr[c]):
-            work.row_con[r + k] = c
-        r += cr[c]
+        constraint_dispatch(con_kind[c], con_int, con_float, blob, q, qd, frames, t,
+                            con_state, c, r, rows_body, jac, phi, phit, gamma)
+        for k in range(con_rows[c]):
+            row_con[r + k] = c
+        r += con_rows[c]
     return r
 
 
@@ -100,13 +117,21 @@ def slipping_contacts(model, data, work, m):
     return False
 
 
-@kernel
+@kernel(inline=True)
 def evaluate_constraint(model, data, work, c, t, q, qd, r):
-    """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work``."""
-    constraint_dispatch(
-        model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd, work.frames, t,
-        data.con_state, c, r, work.rows_body, work.jac, work.phi, work.phit, work.gamma,
-    )
+    """Evaluate constraint ``c`` (active or not) into row ``r`` of ``work`` (inlined; the
+    kinds are in :func:`_evaluate_compiled`, called with the arrays they use, as
+    :func:`assemble_rows`)."""
+    _evaluate_compiled(model.con_kind[c], model.con_int, model.con_float, model.blob, q, qd,
+                       work.frames, t, data.con_state, c, r, work.rows_body, work.jac,
+                       work.phi, work.phit, work.gamma)
+
+
+@kernel
+def _evaluate_compiled(kind, con_int, con_float, blob, q, qd, frames, t, con_state, c, r,
+                       rows_body, jac, phi, phit, gamma):
+    constraint_dispatch(kind, con_int, con_float, blob, q, qd, frames, t, con_state, c, r,
+                        rows_body, jac, phi, phit, gamma)
 
 
 @kernel
