@@ -265,15 +265,19 @@ def test_tsit5_against_the_references_and_its_order():
     turning = [e.time for e in result.events if e.element == "turning_point"]
     assert len(turning) >= 8
     assert np.allclose(2 * np.diff(turning), expected, rtol=0, atol=1e-8)
-    # an unconstrained harmonic oscillator (no projection to blur the order):
-    # x - 1 = 0.2 cos(2 t)
+    errors = oscillator_errors("tsit5", (80, 160))
+    assert 2**5 / 1.3 < errors[0] / errors[1] < 2**5 * 1.3  # halving h: error / 32
+
+
+def oscillator_errors(method, divisions):
+    """Errors at t = 3 s of fixed steps 3 s / n on an unconstrained harmonic oscillator (no
+    projection to blur the order): x - 1 = 0.2 cos(2 t)."""
     s = System(gravity=(0.0, 0.0))
     body = s.add_body("m", 1.0, 1.0, (1.2, 0.0))
     s.add_spring_damper("k", s.ground, (0.0, 0.0), body, (0.0, 0.0), stiffness=4.0,
                         free_length=1.0)
-    errors = [abs(simulate(s, 3.0, method="tsit5", step=3.0 / n, t_eval=[3.0])
-                  .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in (80, 160)]
-    assert 2**5 / 1.3 < errors[0] / errors[1] < 2**5 * 1.3  # halving h: error / 32
+    return [abs(simulate(s, 3.0, method=method, step=3.0 / n, t_eval=[3.0])
+                .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in divisions]
 
 
 def test_srk46_order_conditions_stability_and_chain4():
@@ -298,13 +302,7 @@ def test_srk46_order_conditions_stability_and_chain4():
     assert abs(amplification(METHODS["rk4"], -2.9)) > 1.0  # RK4: stable to -2.79 only
     assert max(abs(amplification(tab, 1j * y)) for y in np.linspace(0.0, 3.5, 351)) <= 1.0
 
-    # x - 1 = 0.2 cos(2 t), an unconstrained oscillator (no projection to blur the order)
-    s = System(gravity=(0.0, 0.0))
-    body = s.add_body("m", 1.0, 1.0, (1.2, 0.0))
-    s.add_spring_damper("k", s.ground, (0.0, 0.0), body, (0.0, 0.0), stiffness=4.0,
-                        free_length=1.0)
-    errors = [abs(simulate(s, 3.0, method="srk46", step=3.0 / n, t_eval=[3.0])
-                  .coordinate("m.x")[-1] - (1.0 + 0.2 * math.cos(6.0))) for n in (40, 80)]
+    errors = oscillator_errors("srk46", (40, 80))
     assert 2**4 / 1.3 < errors[0] / errors[1] < 2**4 * 1.3  # halving h: error / 16
 
     # chain4 (real eigenvalue ~ -360 1/s): h = 20 ms, -7.2 on the real axis
