@@ -314,6 +314,9 @@ loop is a kernel without numba's reference counting (which, around each call it 
 
 
 def step_scratch(n_stages: int, n_state: int, n_guards: int) -> StepScratch:
+    """Zeroed scratch for :func:`integrate`: a tableau of ``n_stages`` stages, a state of
+    ``n_state`` entries (coordinates, velocities and the work integrals), ``n_guards``
+    guards (at least one slot)."""
     g = max(n_guards, 1)
     return StepScratch(np.zeros((n_stages, n_state)), np.zeros(n_state), np.zeros(n_state),
                        np.zeros(n_state), np.zeros(n_state), np.zeros(n_state), np.zeros(g),
