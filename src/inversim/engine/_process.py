@@ -63,15 +63,11 @@ def _preload_blas() -> None:
         scipy_spec = importlib.util.find_spec("scipy")
         if scipy_spec is None or not scipy_spec.submodule_search_locations:
             return
-        for folder in scipy_spec.submodule_search_locations:
-            for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-                path = os.path.join(folder, "linalg", "cython_blas" + suffix)
-                if os.path.exists(path):
-                    break
-            else:
-                continue
-            break
-        else:
+        candidates = (os.path.join(folder, "linalg", "cython_blas" + suffix)
+                      for folder in scipy_spec.submodule_search_locations
+                      for suffix in importlib.machinery.EXTENSION_SUFFIXES)
+        path = next((p for p in candidates if os.path.exists(p)), None)
+        if path is None:
             return
         import scipy  # noqa: F401  (the package itself is cheap: its submodules are lazy)
 

@@ -14,7 +14,9 @@ from .dynamics import (
     add_transpose,
     assemble_rows,
     build_schur,
+    factor,
     jac_times,
+    solve_factored,
     solve_schur,
 )
 from .jit import entry, kernel
@@ -27,31 +29,30 @@ def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con, probe):
     """Active rows as a dense Jacobian ``J`` (rows x nq) with ``phi``, ``phit``; returns m.
 
     ``probe`` receives ``max |phi|``, ``max |J qd + phit|`` and ``trace(G^-1)`` of the Gram
-    matrix ``G`` of the rows scaled to unit length (``inf`` if ``G`` is not positive
-    definite in floating point): ``1 / trace(G^-1)`` is a lower bound on ``G``'s smallest
-    eigenvalue, so a small trace certifies independent rows without an SVD
-    (:func:`inversim.engine.assembly.dependent_constraints`).  ``work.S``, ``work.L`` and
-    ``work.tmp_rows`` are overwritten.
+    matrix ``G`` of the rows scaled to unit length (``inf`` if its ``L D L^T`` factor finds
+    them dependent): ``1 / trace(G^-1)`` is a lower bound on ``G``'s smallest eigenvalue, so
+    a small trace certifies independent rows without an SVD
+    (:func:`inversim.engine.assembly.dependent_constraints`).  ``work.rhs``, ``work.S``,
+    ``work.L``, ``work.first``, ``work.inv_diag`` and ``work.tmp_rows``/``tmp_rows2`` are
+    overwritten.
     """
     m = assemble_rows(model, data, work, t, q, qd)
+    jac_times(work, m, qd, work.rhs)
     res = 0.0
     vres = 0.0
     for i in range(m):
         for k in range(J.shape[1]):
             J[i, k] = 0.0
-        v = work.phit[i]
         for slot in range(2):
             b = work.rows_body[i, slot]
             if b >= 0:
                 for k in range(3):
                     J[i, 3 * b + k] += work.jac[i, 3 * slot + k]
-        for k in range(J.shape[1]):
-            v += J[i, k] * qd[k]
         phi[i] = work.phi[i]
         phit[i] = work.phit[i]
         row_con[i] = work.row_con[i]
         res = max(res, abs(phi[i]))
-        vres = max(vres, abs(v))
+        vres = max(vres, abs(work.rhs[i] + work.phit[i]))
     probe[0] = res
     probe[1] = vres
     probe[2] = _gram_inverse_trace(work, J, m)
@@ -61,11 +62,13 @@ def dense_rows(model, data, work, t, q, qd, J, phi, phit, row_con, probe):
 @kernel(inline=True)
 def _gram_inverse_trace(work, J, m):
     """``trace(G^-1)``, ``G`` the Gram matrix of the first ``m`` rows of ``J`` scaled to unit
-    length, by a Cholesky factor ``G = C C^T`` (``trace(G^-1) = ||C^-1||_F^2``); ``inf``
-    if a row vanishes or a pivot is not positive."""
+    length, from the engine's ``L D L^T`` factor (:func:`~inversim.engine.dynamics.factor`,
+    dense: every row's envelope starts at column 0) as the sum of ``G^-1 e_i`` at ``i``;
+    ``inf`` if a row vanishes or a pivot does (relative to 1e-10, far below the
+    certificate's 1e-8)."""
     G = work.S
-    C = work.L
-    col = work.tmp_rows
+    scale = work.tmp_rows
+    unit = work.tmp_rows2
     n = J.shape[1]
     for i in range(m):
         s = 0.0
@@ -73,32 +76,22 @@ def _gram_inverse_trace(work, J, m):
             s += J[i, k] * J[i, k]
         if not s > 0.0:
             return math.inf
-        col[i] = 1.0 / math.sqrt(s)
+        scale[i] = 1.0 / math.sqrt(s)
     for i in range(m):
+        work.first[i] = 0
         for j in range(i + 1):
             s = 0.0
             for k in range(n):
                 s += J[i, k] * J[j, k]
-            G[i, j] = s * col[i] * col[j]
-    for i in range(m):
-        for j in range(i + 1):
-            s = G[i, j]
-            for k in range(j):
-                s -= C[i, k] * C[j, k]
-            if i == j:
-                if not s > 0.0:
-                    return math.inf
-                C[i, i] = math.sqrt(s)
-            else:
-                C[i, j] = s / C[j, j]
+            G[i, j] = s * scale[i] * scale[j]
+    if factor(work, m) != 0:
+        return math.inf
     trace = 0.0
-    for e in range(m):  # column e of C^-1 by forward substitution (zero above e)
-        for i in range(e, m):
-            s = 1.0 if i == e else 0.0
-            for k in range(e, i):
-                s -= C[i, k] * col[k]
-            col[i] = s / C[i, i]
-            trace += col[i] * col[i]
+    for e in range(m):
+        for i in range(m):
+            unit[i] = 1.0 if i == e else 0.0
+        solve_factored(work, m, unit, scale)  # scale is free now: the column G^-1 e_e
+        trace += scale[e]
     return trace
 
 

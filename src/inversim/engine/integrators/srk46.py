@@ -17,7 +17,7 @@ Construction: the stability polynomial is
 segment ``[-9, -1]`` and chain4's oscillatory eigenvalues times 20 ms and 26 ms (it is 0.87
 there); the tableau then solves the eight fourth-order conditions and those two equations,
 minimizing the fifth-order error coefficients (SLSQP from random starts).  The order
-conditions hold to 6e-17 (``tests/test_engine_integrators.py`` checks them, the stability
+conditions hold to 6e-17 (``tests/test_engine_analytic.py`` checks them, the stability
 interval and the convergence order on an analytic solution, independently of this file's
 derivation).  It is *not* embedded: no error estimate, so no adaptive step.
 """
