@@ -33,6 +33,11 @@ STATUS_PROJECTION_FAILED = -4
 
 N_EXTRA = 3  # work integrals appended to the state
 
+# A step to a switch of the law ending this close to it (s) may have stages past it: it is
+# then retried this much shorter (s), see _step_to_crossing.
+PEEK_WINDOW = 1e-6
+PEEK_MARGINS = (1e-8, 1e-7, 1e-6)
+
 
 @kernel(inline=True)  # one call fewer per stage (see dynamics.assemble_rows_inline)
 def rhs(model, data, work, t, y, ydot):
@@ -243,6 +248,7 @@ def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_fir
     crossing within ``h_hi`` and the step of ``out[0] = h_hi`` is an ordinary one.
     """
     h_lo = 0.0
+    switch = _marks_a_switch(model.guard_kind[g])
     g_lo_true, g_hi_true = g_lo, g_hi
     fa, fb = g_lo, g_hi  # Illinois: the retained end's value is halved
     hk = h_first if 0.0 < h_first < h_hi else 0.5 * h_hi
@@ -255,6 +261,27 @@ def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_fir
         last_eval = hk
         if gk * pre > 0.0:
             ek = _error_norm(K, e_, y, y_new, hk, rtol, atol, n_err) if adaptive else 0.0
+            if ek > 1.0 and switch and h_hi - hk <= PEEK_WINDOW:
+                # Within a microsecond of a switch of the law, the stages at c = 1 (their
+                # predictions differ from the step's end by its local error) may lie past it
+                # and spoil the estimate: end a little shorter, so that none does; the step
+                # across covers the rest (first order over ~1 us, its crossing bisected on
+                # that extension: ~1e-12 of the state).
+                for k in range(3):
+                    hm = hk - PEEK_MARGINS[k]
+                    if hm <= h_lo:
+                        break
+                    _stages(model, data, work, c_, a_, b_, t, y, f0, hm, K, y_stage, y_new,
+                            counters)
+                    gm = guard_single(model, data, work, g, t + hm, y_new)
+                    if gm * pre > 0.0:
+                        em = _error_norm(K, e_, y, y_new, hm, rtol, atol, n_err)
+                        if em <= 1.0:
+                            out[0] = hm
+                            out[1] = h_hi
+                            out[2] = gm
+                            out[3] = g_hi_true
+                            return em
             if ek > 1.0:
                 out[0] = hk
                 return ek
@@ -577,12 +604,32 @@ def integrate(
             # trial with stages past the switch): the restart would then find the guard on
             # its old side and report the same crossing again (a curve join twice, 1.2e-10 s
             # apart, on the inverter at rtol 3e-6).  Go on until the guard has crossed.
+            short = 0.0  # an extension of this length has not crossed yet
             for _ in range(16):
                 for i in range(n):
                     y[i] = y_new[i] + across * f1[i]
                 if guard_single(model, data, work, event_g, t_at + across, y) * pre <= 0.0:
                     break
+                short = across
                 across *= 2.0
+            if across - short > 1e-10 * max(1.0, abs(t)):
+                # A wide bracket (the step before the switch ended short of it, or the far
+                # end's value was poor): bisect on the extension, so that the restart is not
+                # carried past the switch under the old law.
+                lo, hi = short, across
+                for _ in range(60):
+                    if hi - lo <= EVENT_TIME_TOLERANCE:
+                        break
+                    mid = 0.5 * (lo + hi)
+                    for i in range(n):
+                        y[i] = y_new[i] + mid * f1[i]
+                    if guard_single(model, data, work, event_g, t_at + mid, y) * pre <= 0.0:
+                        hi = mid
+                    else:
+                        lo = mid
+                across = hi + 1e-11 + 1e-14 * abs(t)
+                for i in range(n):
+                    y[i] = y_new[i] + across * f1[i]
             t_hit = t_at + across
             while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_hit:
                 _copy_row(out_y, eval_pos, y)

@@ -87,10 +87,25 @@ class Result:
     energy: dict[str, np.ndarray]
     events: list[Event]
     assembly: Any = None
+    _trig_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def success(self) -> bool:
         return self.status in ("success", "terminated")
+
+    def cos_sin(self, body: str | int) -> tuple[np.ndarray, np.ndarray]:
+        """``(cos theta, sin theta)`` of a body's orientation over the run (body name or
+        index), computed once and kept: a run's outputs ask for a body's markers and
+        reactions a dozen times, and a sweep does that for every run.  Read-only."""
+        index = int(body) if isinstance(body, (int, np.integer)) else self.compiled.system.body(body).index
+        cs = self._trig_cache.get(index)
+        if cs is None:
+            th = self.q[:, 3 * index + 2]
+            cs = (np.cos(th), np.sin(th))
+            for a in cs:
+                a.flags.writeable = False  # shared between callers
+            self._trig_cache[index] = cs
+        return cs
 
     def __repr__(self) -> str:
         return (f"Result(status={self.status!r}, t=[{self.t[0]:.4g}, {self.t[-1]:.4g}] s, "
@@ -112,8 +127,7 @@ class Result:
         if b.is_ground:
             return np.tile([u, v], (self.t.size, 1))
         i = 3 * b.index
-        th = self.q[:, i + 2]
-        c, s = np.cos(th), np.sin(th)
+        c, s = self.cos_sin(b.index)
         return np.column_stack([self.q[:, i] + c * u - s * v, self.q[:, i + 1] + s * u + c * v])
 
     def point_velocity(self, body: str, point) -> np.ndarray:
@@ -122,8 +136,8 @@ class Result:
         if b.is_ground:
             return np.zeros((self.t.size, 2))
         i = 3 * b.index
-        th, w = self.q[:, i + 2], self.qd[:, i + 2]
-        c, s = np.cos(th), np.sin(th)
+        w = self.qd[:, i + 2]
+        c, s = self.cos_sin(b.index)
         rx, ry = c * u - s * v, s * u + c * v
         return np.column_stack([self.qd[:, i] - w * ry, self.qd[:, i + 1] + w * rx])
 
@@ -154,8 +168,7 @@ class Result:
         bb = el.bodies[0]
         if bb >= 0:
             body = self.compiled.system.bodies[bb]
-            th = self.q[:, 3 * bb + 2]
-            c_, s_ = np.cos(th), np.sin(th)
+            c_, s_ = self.cos_sin(bb)
             along = c_ * fx + s_ * fy
             across = -s_ * fx + c_ * fy
             pt = el.points.get("b")

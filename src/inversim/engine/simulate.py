@@ -391,12 +391,14 @@ class _Driver:
         """Every constraint's multiplier (its first row's) from the last accelerations with
         ``m`` rows; 0 for the inactive ones."""
         lam = np.zeros(self.model.con_kind.shape[0])
-        if m:
-            rc = self.work.row_con[:m]
-            first = np.empty(m, dtype=bool)
-            first[0] = True
-            np.not_equal(rc[1:], rc[:-1], out=first[1:])  # a constraint's rows are contiguous
-            lam[rc[first]] = self.work.lam[:m][first]
+        previous = -1
+        # a constraint's rows are contiguous; a plain loop over <= a few dozen rows is
+        # several times cheaper than the numpy masks it replaced (called at every event)
+        for c, value in zip(self.work.row_con[:m].tolist(), self.work.lam[:m].tolist(),
+                            strict=True):
+            if c != previous:
+                lam[c] = value
+                previous = c
         return lam
 
     def settle(self, t: float, y, first: bool = False) -> None:
@@ -561,14 +563,16 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
     nq = compiled.n_coordinates
     rows = compiled.n_rows
     nc = model.con_kind.shape[0]
-    qdd = np.zeros((n, nq))
-    lam = np.zeros((n, rows))
-    phit = np.zeros((n, rows))
-    gen = np.zeros((n, nc, 2, 3))
-    pres = np.zeros((n, rows))
-    vres = np.zeros((n, rows))
-    energy = np.zeros((n, 6))
-    drift = np.zeros(n)
+    # evaluate_segments writes every entry of these (the segments cover all n points): no
+    # zeroing first (the generalized forces alone are 0.8 MB on the inverter's 801 points)
+    qdd = np.empty((n, nq))
+    lam = np.empty((n, rows))
+    phit = np.empty((n, rows))
+    gen = np.empty((n, nc, 2, 3))
+    pres = np.empty((n, rows))
+    vres = np.empty((n, rows))
+    energy = np.empty((n, 6))
+    drift = np.zeros(n)  # written only where the outputs are projected
     active = np.zeros((n, nc), dtype=bool)
     starts = np.array([min(seg[0], n) for seg in segments] + [n], dtype=np.int64)
     bounds = np.maximum.accumulate(starts)  # a segment never ends before it starts

@@ -815,10 +815,8 @@ def _time_breakpoints(cons: list[Element], forces: list[Element]) -> list[tuple[
 
 def _times_at_arc_lengths(profile, targets: np.ndarray, horizon: float = 1e4) -> list[float]:
     """Times where a monotone-in-pieces profile first reaches each target value."""
-    from scipy.optimize import brentq
-
     times = []
-    grid = np.concatenate([[0.0], np.geomspace(1e-6, horizon, 4000)])
+    grid = _search_grid(horizon)
     vals = np.asarray(profile.evaluate(grid)[0], dtype=float)
     for target in targets:
         f = vals - target
@@ -828,10 +826,43 @@ def _times_at_arc_lengths(profile, targets: np.ndarray, horizon: float = 1e4) ->
             if f[i] == 0.0:
                 times.append(float(grid[i]))
                 continue
-            times.append(float(brentq(lambda t, v=target: float(
-                profile.evaluate(np.array([t]))[0][0]) - v, grid[i], grid[i + 1], xtol=1e-15,
-                rtol=1e-15)))
+            times.append(_bracketed_root(profile, float(target), float(grid[i]),
+                                         float(grid[i + 1]), float(f[i])))
     return times
+
+
+@functools.lru_cache(maxsize=4)
+def _search_grid(horizon: float) -> np.ndarray:
+    """0 and 4000 times spaced geometrically from 1 us to ``horizon`` (read-only, shared:
+    building it cost 0.1 ms of every model compile)."""
+    grid = np.concatenate([[0.0], np.geomspace(1e-6, horizon, 4000)])
+    grid.flags.writeable = False
+    return grid
+
+
+def _bracketed_root(profile, target: float, lo: float, hi: float, f_lo: float) -> float:
+    """The time in ``[lo, hi]`` where ``profile`` reaches ``target`` (it changes sign over the
+    bracket, ``f_lo`` = value - target at ``lo``): Newton on the profile's own rate, kept in
+    the bracket, with bisection where it leaves it; to round-off (a few evaluations where
+    brentq at xtol 1e-15 took ~40: this runs at every model compile, i.e. every sweep run)."""
+    t = 0.5 * (lo + hi)
+    for _ in range(100):
+        value, rate, _ = profile.evaluate(t)
+        f = value - target
+        if f == 0.0:
+            return t
+        if (f < 0.0) == (f_lo < 0.0):
+            lo, f_lo = t, f
+        else:
+            hi = t
+        step = f / rate if rate != 0.0 else math.inf
+        t_new = t - step
+        if not lo < t_new < hi:
+            t_new = 0.5 * (lo + hi)
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, hi):
+            return t_new
+        t = t_new
+    return t
 
 
 def _nearest_arc_length(curve: Curve, on: Body, world_point: np.ndarray) -> float:

@@ -62,7 +62,8 @@ def series_and_summary(model, result):
     # pallet stroke h: along the trolley normal, from the nominal spring length
     axis = result.point("trolley", "axis")
     surface = result.point("pallet", "surface")
-    n = np.column_stack([np.sin(theta_w), -np.cos(theta_w)])
+    cos_w, sin_w = result.cos_sin("trolley")
+    n = np.column_stack([sin_w, -cos_w])
     cols["pallet_stroke"] = np.einsum("ij,ij->i", surface - axis, n) - p["h_o"]
     # joint angles (paper convention)
     maps = relative_angle_map(p)
@@ -87,8 +88,7 @@ def series_and_summary(model, result):
         reac = result.reaction_columns(j)
         fx, fy = reac["fx"], reac["fy"]
         limb = AXIS_LIMB[j]
-        th = _angle(result, limb)
-        ax, ay = np.cos(th), np.sin(th)
+        ax, ay = result.cos_sin(limb)
         if j == "hip":  # force on the thigh's distal end = -(force on the body)
             tension = -(fx * ax + fy * ay)
             shear = -(-fx * ay + fy * ax)
@@ -138,10 +138,9 @@ def _first_event(result, element, kind):
 def _summary(model, result, s) -> dict:
     """The summary from the series' columns ``s`` (a dict of arrays)."""
     t = s["t"]
-    regions = []
-    for r in s["region"]:
-        if not regions or regions[-1] != int(r):
-            regions.append(int(r))
+    region = np.asarray(s["region"])
+    changes = np.flatnonzero(region[1:] != region[:-1]) + 1  # the region sequence, in order
+    regions = [int(r) for r in region[np.concatenate(([0], changes))]] if region.size else []
     transitions = []
     for e in result.events:
         if e.element in ("stop", "contact") and e.kind in ("released", "closed", "slip",
