@@ -212,6 +212,26 @@ def test_joint_limits_hold_when_released_at_zero():
         assert gap.min() > -1e-6, (name, gap.min())
 
 
+def test_step_across_a_switch_lands_on_it():
+    # mu = 0.8: the slip at 0.3996 s grazes the friction cone, the lock sticks again at once
+    # and lets go at the back roller's curve join (0.4242 s).  The first-order step across a
+    # located switch once estimated its remaining time from a poor far end and went 0.7 us
+    # past the join under the old law: that run slipped on instead, against a reference at
+    # rtol 1e-9 (independent of the default's steps and brackets).
+    d = {"contact_model": "coulomb", "mu": 0.8, "duration": "0.6 s"}
+    run = run_inversion(d)
+    tight = run_inversion({**d, "rtol": 1e-9, "atol": 1e-11})
+    assert [(e.element, e.kind) for e in run.result.events] == \
+        [(e.element, e.kind) for e in tight.result.events]
+    times = np.array([e.time for e in run.result.events])
+    assert np.abs(times - [e.time for e in tight.result.events]).max() < 1e-6
+    for j in ("toe", "ankle", "knee", "hip"):
+        a, b = run.summary["joints"][j]["force_peak"], tight.summary["joints"][j]["force_peak"]
+        assert abs(a - b) <= 1e-4 * abs(b), j
+    eb = run.result.energy_balance()
+    assert np.abs(eb["error"]).max() < 2e-7 * np.abs(eb["work_drive"]).max()
+
+
 def test_coulomb_contact_option():
     low = run_inversion({"contact_model": "coulomb", "mu": 0.3, "duration": "0.6 s"})
     high = run_inversion({"contact_model": "coulomb", "mu": 0.8, "duration": "0.6 s"})
