@@ -6,7 +6,9 @@ Reports, on one core, the median wall time of
 
 * ``simulate``: the engine run of a prepared (built, compiled, assembled) default model,
   with the model's integrator and tolerances and its 2 ms output grid evaluated -- the
-  number to hold against the 10 ms target;
+  number to hold against the 10 ms target (garbage collected before, collector off during
+  each timed call); ``simulate_gc_enabled`` the same without the collection before each
+  call and with the collector on (pytest-benchmark's convention);
 * ``run_inversion``: everything from parameters to the time series and summary (building,
   compiling to arrays, assembly, leg preload, simulation, tables);
 * the whole ``inversim run`` command (a fresh process: import, run, writing the tables and
@@ -49,6 +51,9 @@ def main() -> int:
 
     result = engine_only()
     sim = _common.repeat(engine_only, args.repeats)
+    # the same with the collector left on and no collection before each call (the convention
+    # of pytest-benchmark): the first run after a full collection starts with cold caches
+    sim_gc_on = _common.repeat(engine_only, args.repeats, disable_gc=False)
     whole = _common.repeat(lambda: run_inversion(params), args.repeats)
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "inversim.interfaces.cli", "run", "--out", out]
@@ -60,6 +65,7 @@ def main() -> int:
         "counters": result.counters,
         "status": result.status,
         "simulate_s": sim,
+        "simulate_gc_enabled_s": sim_gc_on,
         "run_inversion_s": whole,
         "inversim_run_command_s": command,
         "targets": {"simulate_s": 0.010,
@@ -70,6 +76,7 @@ def main() -> int:
     else:
         print(_common.table([
             ["simulate (engine, 2 ms outputs)", _common.fmt_seconds(sim["median_s"])],
+            ["simulate, collector left on", _common.fmt_seconds(sim_gc_on["median_s"])],
             ["run_inversion (whole model run)", _common.fmt_seconds(whole["median_s"])],
             ["inversim run (process, figures)", _common.fmt_seconds(command["median_s"])],
             ["rhs evaluations", result.counters["rhs_evaluations"]],

@@ -212,12 +212,30 @@ def test_joint_limits_hold_when_released_at_zero():
         assert gap.min() > -1e-6, (name, gap.min())
 
 
+@pytest.mark.parametrize("rtol", [1e-6, 1e-9])
+def test_coulomb_law_holds_while_sticking(rtol):
+    # Coulomb's law itself, not a reference run: while the lock holds (Region 1) the
+    # friction force stays inside the cone, |f_t| <= mu f_n.  mu = 0.8 reaches the cone at
+    # 0.3996 s; the lock once stuck again at that instant (its drift-sized slip rate and a
+    # cone test that holds within round-off at the crossing said "at rest") and then held
+    # 2.2 N beyond the cone for 25 ms, unseen, until the next event.
+    mu = 0.8
+    run = run_inversion({"contact_model": "coulomb", "mu": mu, "duration": "0.6 s",
+                         "rtol": rtol, "atol": rtol * 1e-2})
+    s = run.series
+    stick = s["region"] == 1
+    excess = (np.abs(s["f_t"]) - mu * s["f_n"])[stick]
+    assert excess.max() <= 1e-6 * (mu * s["f_n"]).max(), excess.max()
+    assert run.summary["slide_time"] == pytest.approx(0.3996, abs=1e-4)
+
+
 def test_step_across_a_switch_lands_on_it():
-    # mu = 0.8: the slip at 0.3996 s grazes the friction cone, the lock sticks again at once
-    # and lets go at the back roller's curve join (0.4242 s).  The first-order step across a
-    # located switch once estimated its remaining time from a poor far end and went 0.7 us
-    # past the join under the old law: that run slipped on instead, against a reference at
-    # rtol 1e-9 (independent of the default's steps and brackets).
+    # mu = 0.8: the body slips at 0.3996 s and slides on to lift-off, while the back roller
+    # passes its curve join (0.4242 s).  The first-order step across a located switch once
+    # estimated its remaining time from a poor far end and went 0.7 us past a join under the
+    # old law (7e-6 J of energy balance, and the branch of grazing stick-slips decided by
+    # it); here against a reference at rtol 1e-9 (independent of the default's steps and
+    # brackets).
     d = {"contact_model": "coulomb", "mu": 0.8, "duration": "0.6 s"}
     run = run_inversion(d)
     tight = run_inversion({**d, "rtol": 1e-9, "atol": 1e-11})

@@ -301,6 +301,8 @@ class _Driver:
         self.tol = tol
         self.rest_velocity = rest_velocity
         self.unsettled: str | None = None  # why settle() failed, if it did
+        # contacts whose lock let go at the instant being settled (see settle())
+        self.just_slipped: set[int] = set()
         self.rank = 0  # rank deficiency of the active rows when settle() last looked
         self.nq = compiled.n_coordinates
         model = compiled.model
@@ -369,6 +371,7 @@ class _Driver:
     def slip(self, c: int, t: float, y, lam_t: float) -> None:
         """The lock of contact ``c`` lets go: friction keeps the direction of its force."""
         p = int(self.model.con_friction_partner[c])
+        self.just_slipped.add(c)
         self.data.slip_sign[c] = 1.0 if lam_t > 0 else -1.0
         self.data.active[p] = 0
         self.events.append(Event(t, self.c.constraint_names[p], "slip",
@@ -442,6 +445,17 @@ class _Driver:
                         self.slip(c, t, y, lam_t)
                         changed = True
                 else:
+                    if c in self.just_slipped:
+                        # Its slip begins at this instant, where the friction force reached
+                        # the cone: slip on, friction keeping the direction of its force.
+                        # Its rate along the lock is the integrator's drift here (~1e-7 m/s
+                        # at rtol 1e-6), and the cone test below holds within round-off at
+                        # the crossing, so either test would stick it again at once and it
+                        # would then stick with the friction force beyond the cone unseen,
+                        # its guard starting at <= 0 (inverter, mu = 0.8: 2.2 N over 25 ms).
+                        # A graze (the force touching the cone and going back in) slips
+                        # briefly instead, until its slip-stops guard sticks it again.
+                        continue
                     v = self.row_rate(p, t, y)
                     if abs(v) > 1e-12:
                         d.slip_sign[c] = -1.0 if v > 0 else 1.0  # friction opposes the slip
@@ -469,6 +483,7 @@ class _Driver:
 
     def handle(self, g: int, t: float, y) -> bool:
         """Apply the reset of guard ``g``; returns whether the run stops."""
+        self.just_slipped.clear()
         model = self.model
         kind = int(model.guard_kind[g])
         idx = int(model.guard_index[g])

@@ -148,9 +148,9 @@ INVERTER_PARAMETERS: list[Parameter] = [
        **POSITIVE),
     _p("output_step", "dt", 0.002, "s", "ms", "spacing of the output time grid", "simulation",
        "chosen", **POSITIVE),
-    _p("integrator", "", "dopri5", "1", "1",
-       "explicit Runge-Kutta pair with error control: 'dopri5' (Dormand-Prince 5(4)) or "
-       "'tsit5' (Tsitouras 5(4))", "simulation", "chosen", choices=("dopri5", "tsit5")),
+    _p("integrator", "", "tsit5", "1", "1",
+       "explicit Runge-Kutta pair with error control: 'tsit5' (Tsitouras 5(4)) or "
+       "'dopri5' (Dormand-Prince 5(4))", "simulation", "chosen", choices=("tsit5", "dopri5")),
     _p("relative_tolerance", "rtol", 1e-6, "1", "1", "integrator relative tolerance",
        "simulation", "chosen", **POSITIVE),
     _p("absolute_tolerance", "atol", 1e-8, "1", "1", "integrator absolute tolerance",
