@@ -229,6 +229,33 @@ def test_coulomb_law_holds_while_sticking(rtol):
     assert run.summary["slide_time"] == pytest.approx(0.3996, abs=1e-4)
 
 
+def test_coulomb_friction_force_is_reported_while_sliding():
+    # While the body slides (Region 2) the lock is released and the friction force s mu f_n
+    # rides on the contact's row: f_t must report it, and the contact's generalized force
+    # must carry it -- checked by Newton's second law for the body, m a = m g + the forces
+    # of every constraint acting on it (the pallet contact, the stop, the hip), which is
+    # independent of how the engine splits them.
+    mu = 0.5
+    run = run_inversion({"contact_model": "coulomb", "mu": mu})
+    s, res = run.series, run.result
+    slide = (s["region"] == 2).to_numpy()
+    assert slide.sum() > 10
+    assert np.abs(np.abs(s["f_t"][slide]) - mu * s["f_n"][slide]).max() <= 1e-9 * s["f_n"].max()
+    k = int(np.argmax(slide))  # f_t is continuous where the slide begins
+    assert abs(s["f_t"][k] - s["f_t"][k - 1]) < 0.1 * abs(s["f_t"][k - 1])
+    comp = res.compiled
+    body = comp.system.body("body")
+    i = 3 * body.index
+    force = np.zeros((res.t.size, 2))
+    for c, name in enumerate(comp.constraint_names):
+        for slot in range(2):
+            if comp.element(name).bodies[slot] == body.index:
+                force += res.generalized[:, c, slot, :2]
+    ma = body.mass * res.qdd[:, i:i + 2]
+    residual = ma - body.mass * np.asarray(comp.system.gravity) - force
+    assert np.abs(residual).max() <= 1e-9 * np.abs(ma).max()
+
+
 def test_step_across_a_switch_lands_on_it():
     # mu = 0.8: the body slips at 0.3996 s and slides on to lift-off, while the back roller
     # passes its curve join (0.4242 s).  The first-order step across a located switch once

@@ -16,6 +16,7 @@ from .dynamics import (
     build_schur,
     factor,
     jac_times,
+    slipping_contacts,
     solve_factored,
     solve_schur,
 )
@@ -101,7 +102,8 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
     """Fill the output arrays for states ``ys`` at times ``ts`` (one mode throughout).
 
     ``gen_out[p, c, slot, 0:3]`` is the generalized force ``J_slot^T lambda`` that constraint
-    ``c`` applies to the body in ``slot`` (0: body B, 1: body A).  ``energy_out[p]`` holds
+    ``c`` applies to the body in ``slot`` (0: body B, 1: body A); for a normal contact that
+    slips under Coulomb friction, ``(J_n + s mu J_t)^T lambda``, its friction included.  ``energy_out[p]`` holds
     kinetic, gravity potential, spring potential, dissipated power, applied power, drive
     power.  ``drift_out[p]`` the position residual before projection.
     """
@@ -115,6 +117,9 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
             before, _, _, _, _ = project(model, data, work, t, q, qd, proj_tol, 8)
             drift_out[p] = before
         m = accelerations(model, data, work, t, q, qd, qdd_out[p])
+        # the force directions of the rows: the Jacobian, except where a Coulomb contact
+        # slips (its row then also carries the friction force, J_n + s mu J_t)
+        coef = work.fjac if slipping_contacts(model, data, work, m) else work.jac
         residuals_of_rows(model, data, work, m, qd, pos_res[p], vel_res[p])
         # expand the compact multipliers into the full row numbering
         for i in range(lam_out.shape[1]):
@@ -137,7 +142,7 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
                     for slot in range(2):
                         if work.rows_body[r + j, slot] >= 0:
                             for k in range(3):
-                                gen_out[p, c, slot, k] += work.jac[r + j, 3 * slot + k] * li
+                                gen_out[p, c, slot, k] += coef[r + j, 3 * slot + k] * li
                 r += n
             r_full += n
         kin = 0.0

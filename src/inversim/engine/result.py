@@ -64,6 +64,10 @@ class Result:
     residual_position, residual_velocity : (n, rows) arrays (after projection)
     drift : (n,) array, position residual of the integrator's state before projection
     active : (n, n_constraints) bool array, the mode at each output time
+    slip_sign : (n, n_constraints) array
+        For a normal contact with Coulomb friction whose lock slips: the sign ``s`` of its
+        friction force ``s mu f_n`` along the lock's row (the sign the lock's multiplier had
+        when it let go); 0 elsewhere.
     energy : dict of (n,) arrays
     events : list of Event
     assembly : AssemblyReport or None
@@ -87,6 +91,7 @@ class Result:
     energy: dict[str, np.ndarray]
     events: list[Event]
     assembly: Any = None
+    slip_sign: np.ndarray | None = None
     _trig_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property

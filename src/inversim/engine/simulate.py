@@ -597,8 +597,16 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
                       np.array([seg[3] for seg in segments]),
                       np.array([seg[4] for seg in segments]),
                       ts, ys, True, tol, qdd, lam, phit, gen, pres, vres, energy, drift)
+    slip_sign = np.zeros((n, nc))
     for k in range(len(segments)):
         active[bounds[k]:bounds[k + 1]] = modes[k].astype(bool)
+        slip_sign[bounds[k]:bounds[k + 1]] = segments[k][3]
+    # kept only where the contact slips (Data keeps the last sign after it sticks again)
+    partner = model.con_friction_partner
+    slipping = np.zeros((n, nc), dtype=bool)
+    for c in np.nonzero((partner >= 0) & (model.con_friction != 0.0))[0]:
+        slipping[:, c] = active[:, c] & ~active[:, partner[c]]
+    slip_sign[~slipping] = 0.0
     loss = np.zeros(n)
     impulse_work = np.zeros(n)
     for _, e, index, w in impact_losses:
@@ -614,4 +622,4 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
         "power_applied": energy[:, 4],
     }
     return Result(compiled, status, message, counters, ts, q, qd, qdd, lam, phit, gen, pres,
-                  vres, drift, active, energy_d, events, report)
+                  vres, drift, active, energy_d, events, report, slip_sign=slip_sign)

@@ -3,7 +3,8 @@
 Sign conventions
 ----------------
 * ``f_n`` -- normal force of the pallet on the body (>= 0 in contact), N.
-* ``f_t`` -- force of the stop on the body along the direction of travel (>= 0), N.
+* ``f_t`` -- force of the stop on the body along the direction of travel (>= 0), N; with
+  Coulomb contact, the friction force along it (``s mu f_n`` while the body slides).
 * ``contact_torque`` -- torque of the pallet on the body that keeps it parallel (Eq. 13), N m.
 * Joint force: the force the joint exerts on its distal segment (toe: on the foot, ankle: on
   the shank, knee: on the thigh, hip: on the body), in ground axes (``_fx``, ``_fy``) and
@@ -74,6 +75,12 @@ def series_and_summary(model, result):
     # contact
     f_n = result.multiplier("contact")[:, 0]
     f_t = result.multiplier("stop")[:, 0]
+    contact = comp.constraint_index["contact"]
+    if result.slip_sign is not None and comp.model.con_friction[contact] != 0.0:
+        # Coulomb contact sliding: the lock is released and the friction force s mu f_n
+        # rides on the contact's row, in the lock's sign convention
+        s_slip = result.slip_sign[:, contact]
+        f_t = np.where(s_slip != 0.0, s_slip * comp.model.con_friction[contact] * f_n, f_t)
     tau_c = result.multiplier("orientation")[:, 0]
     cols["f_n"], cols["f_t"], cols["contact_torque"] = f_n, f_t, tau_c
     act = {name: result.active[:, comp.constraint_index[name]] for name in
