@@ -42,7 +42,6 @@ from .types import (
     GUARD_STOP,
     GUARD_UNILATERAL,
     GUARD_VELOCITY,
-    make_work,
 )
 
 __all__ = ["simulate", "SimulationError"]
@@ -150,7 +149,7 @@ def simulate(
         raise SimulationError(f"max_step = {max_step!r} s; it must be > 0")
     model = compiled.model
     data = data if data is not None else compiled.new_data()
-    work = make_work(model)
+    work = compiled.borrow_work()
     report = None
     if assemble:
         q, qd, report = assemble_state(compiled, data, t_start, q0, qd0, fixed=fixed,
@@ -283,8 +282,10 @@ def simulate(
         "events": len(events), "max_drift_position": float(stats[0]),
         "max_drift_velocity": float(stats[1]),
     }
-    return _collect(compiled, data, work, ts, ys, segments, events, impact_losses, status,
-                    message, counters_out, report, projection_tolerance)
+    result = _collect(compiled, data, work, ts, ys, segments, events, impact_losses, status,
+                      message, counters_out, report, projection_tolerance)
+    compiled.return_work(work)  # nothing of the run refers to it any more
+    return result
 
 
 class _Driver:
@@ -597,16 +598,14 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
                       np.array([seg[3] for seg in segments]),
                       np.array([seg[4] for seg in segments]),
                       ts, ys, True, tol, qdd, lam, phit, gen, pres, vres, energy, drift)
-    slip_sign = np.zeros((n, nc))
     for k in range(len(segments)):
         active[bounds[k]:bounds[k + 1]] = modes[k].astype(bool)
-        slip_sign[bounds[k]:bounds[k + 1]] = segments[k][3]
-    # kept only where the contact slips (Data keeps the last sign after it sticks again)
-    partner = model.con_friction_partner
-    slipping = np.zeros((n, nc), dtype=bool)
-    for c in np.nonzero((partner >= 0) & (model.con_friction != 0.0))[0]:
-        slipping[:, c] = active[:, c] & ~active[:, partner[c]]
-    slip_sign[~slipping] = 0.0
+    slip_sign = np.zeros((n, nc))
+    for c, lock in compiled.friction_contacts:
+        # the sign where the contact slips (Data keeps the last one after it sticks again)
+        for k in range(len(segments)):
+            slip_sign[bounds[k]:bounds[k + 1], c] = segments[k][3][c]
+        slip_sign[~(active[:, c] & ~active[:, lock]), c] = 0.0
     loss = np.zeros(n)
     impulse_work = np.zeros(n)
     for _, e, index, w in impact_losses:

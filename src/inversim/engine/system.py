@@ -52,6 +52,8 @@ from .types import (
     INT_WIDTH,
     Data,
     Model,
+    Work,
+    make_work,
 )
 
 __all__ = ["System", "Body", "ModelError", "CompiledSystem"]
@@ -750,6 +752,7 @@ class CompiledSystem:
         self.qd0 = qd0
         self.coordinate_names = [f"{b.name}.{c}" for b in bodies for c in COORDINATE_NAMES]
         self.time_breakpoints = _time_breakpoints(cons, forces)
+        self._work_pool: list[Work] = []  # scratch of finished runs, see borrow_work()
 
     @property
     def n_coordinates(self) -> int:
@@ -761,6 +764,32 @@ class CompiledSystem:
         1 cm (0.1 m without markers); assembly's default length scale for angles."""
         spans = [float(np.hypot(*p)) for b in self.system.bodies for p in b.markers.values()]
         return max(max(spans, default=0.1), 0.01)
+
+    def borrow_work(self) -> Work:
+        """Scratch arrays (:class:`~inversim.engine.types.Work`) for one run: those of an
+        earlier run that gave them back with :meth:`return_work`, or new ones (allocating
+        the ~25 arrays cost ~50 us of a 1 ms chain4 run).  A run overwrites everything it
+        reads before reading it; two runs at once (threads) get different ones (``list.pop``
+        and ``append`` are atomic)."""
+        try:
+            return self._work_pool.pop()
+        except IndexError:
+            return make_work(self.model)
+
+    def return_work(self, work: Work) -> None:
+        """Give back scratch from :meth:`borrow_work` once nothing refers to it any more."""
+        if len(self._work_pool) < 4:
+            self._work_pool.append(work)
+
+    @functools.cached_property
+    def friction_contacts(self) -> tuple[tuple[int, int], ...]:
+        """``(contact, lock)`` constraint indices of the normal contacts with Coulomb friction
+        (``add_coulomb_friction``): the lock is the tangential constraint that holds while
+        the contact sticks."""
+        m = self.model
+        return tuple((int(c), int(m.con_friction_partner[c]))
+                     for c in np.nonzero(m.con_friction_partner >= 0)[0]
+                     if m.con_friction[c] != 0.0)
 
     def new_data(self) -> Data:
         """Fresh mode flags and warm starts (the initial ones)."""
