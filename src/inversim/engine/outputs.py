@@ -109,6 +109,10 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
     """
     nq = model.mass.shape[0]
     nc = model.con_kind.shape[0]
+    has_friction = False
+    for c in range(nc):
+        if model.con_friction_partner[c] >= 0 and model.con_friction[c] != 0.0:
+            has_friction = True
     for p in range(ts.shape[0]):
         t = ts[p]
         q = ys[p, :nq]
@@ -117,9 +121,6 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
             before, _, _, _, _ = project(model, data, work, t, q, qd, proj_tol, 8)
             drift_out[p] = before
         m = accelerations(model, data, work, t, q, qd, qdd_out[p])
-        # the force directions of the rows: the Jacobian, except where a Coulomb contact
-        # slips (its row then also carries the friction force, J_n + s mu J_t)
-        coef = work.fjac if slipping_contacts(model, data, work, m) else work.jac
         residuals_of_rows(model, data, work, m, qd, pos_res[p], vel_res[p])
         # expand the compact multipliers into the full row numbering
         for i in range(lam_out.shape[1]):
@@ -142,9 +143,11 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
                     for slot in range(2):
                         if work.rows_body[r + j, slot] >= 0:
                             for k in range(3):
-                                gen_out[p, c, slot, k] += coef[r + j, 3 * slot + k] * li
+                                gen_out[p, c, slot, k] += work.jac[r + j, 3 * slot + k] * li
                 r += n
             r_full += n
+        if has_friction and slipping_contacts(model, data, work, m):
+            _add_sliding_friction(model, data, work, m, gen_out[p])
         kin = 0.0
         for k in range(nq):
             kin += 0.5 * model.mass[k] * qd[k] * qd[k]
@@ -154,6 +157,28 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         energy_out[p, 3] = work.energy[1]
         energy_out[p, 4] = work.energy[2]
         energy_out[p, 5] = drive
+
+
+@kernel
+def _add_sliding_friction(model, data, work, m, gen):
+    """Add to ``gen[c]`` the friction force ``s mu f_n`` of every normal contact ``c`` that
+    slips: its row's force direction is then ``J_n + s mu J_t`` (``work.fjac``, from the
+    last accelerations), not the ``J_n`` already counted."""
+    r = 0
+    for c in range(model.con_kind.shape[0]):
+        if data.active[c] != 1:
+            continue
+        n = model.con_rows[c]
+        p = model.con_friction_partner[c]
+        if p >= 0 and data.active[p] == 0 and model.con_friction[c] != 0.0:
+            for j in range(n):
+                li = work.lam[r + j]
+                for slot in range(2):
+                    if work.rows_body[r + j, slot] >= 0:
+                        for k in range(3):
+                            o = 3 * slot + k
+                            gen[c, slot, k] += (work.fjac[r + j, o] - work.jac[r + j, o]) * li
+        r += n
 
 
 @entry
