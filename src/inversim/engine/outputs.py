@@ -103,9 +103,9 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
 
     ``gen_out[p, c, slot, 0:3]`` is the generalized force ``J_slot^T lambda`` that constraint
     ``c`` applies to the body in ``slot`` (0: body B, 1: body A); for a normal contact that
-    slips under Coulomb friction, ``(J_n + s mu J_t)^T lambda``, its friction included.  ``energy_out[p]`` holds
-    kinetic, gravity potential, spring potential, dissipated power, applied power, drive
-    power.  ``drift_out[p]`` the position residual before projection.
+    slips under Coulomb friction, ``(J_n + s mu J_t)^T lambda``, its friction included.
+    ``energy_out[p]`` holds kinetic, gravity potential, spring potential, dissipated power,
+    applied power, drive power.  ``drift_out[p]`` the position residual before projection.
     """
     nq = model.mass.shape[0]
     nc = model.con_kind.shape[0]

@@ -102,7 +102,10 @@ class Result:
         """``(cos theta, sin theta)`` of a body's orientation over the run (body name or
         index), computed once and kept: a run's outputs ask for a body's markers and
         reactions a dozen times, and a sweep does that for every run.  Read-only."""
-        index = int(body) if isinstance(body, (int, np.integer)) else self.compiled.system.body(body).index
+        if isinstance(body, (int, np.integer)):
+            index = int(body)
+        else:
+            index = self.compiled.system.body(body).index
         cs = self._trig_cache.get(index)
         if cs is None:
             th = self.q[:, 3 * index + 2]
