@@ -90,6 +90,17 @@ def test_contact_forces(run):
     np.testing.assert_allclose(ax.lines[0].get_ydata(), run.series["f_n"])
 
 
+def test_contact_forces_coulomb():
+    # the Coulomb option's regions are stick and slide on the friction cone, f_t its friction
+    # force (mu f_n while sliding), and its slips are marked
+    run = run_inversion({"contact_model": "coulomb", "mu": 0.5, "duration": "0.6 s"})
+    f = fig.plot_contact_forces(run)
+    assert _has(f, "Region 1: stick (|f_t| ≤ μ f_n)") and _has(f, "Region 2: slide (|f_t| = μ f_n)")
+    assert _has(f, "f_t, friction force along the travel") and _has(f, "Coulomb lock slips")
+    assert not _has(f, "slide (f_n > 0, f_t = 0)")  # the paper's law's name
+    np.testing.assert_allclose(f.axes[0].lines[1].get_ydata(), run.series["f_t"])
+
+
 def test_orientation(run):
     f = fig.plot_orientation(run)
     axw, axa = f.axes[0], f.axes[1]

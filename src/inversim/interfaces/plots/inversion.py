@@ -63,6 +63,7 @@ __all__ = [
     "animate",
     "FIGURES",
     "REGION_NAMES",
+    "region_names",
     "REGION_COLORS",
 ]
 
@@ -179,6 +180,23 @@ def _summary(run) -> dict:
     return getattr(run, "summary", None) or {}
 
 
+def _coulomb(run) -> bool:
+    """Whether the run used the Coulomb contact option (its regions are stick and slip)."""
+    try:
+        return run.params["contact_model"] == "coulomb"
+    except (KeyError, AttributeError, TypeError, IndexError):
+        return False
+
+
+def region_names(run) -> dict[int, str]:
+    """Legend names of the regions: the paper's, or for the Coulomb option its stick (the
+    friction force inside the cone) and slide (on it)."""
+    if not _coulomb(run):
+        return REGION_NAMES
+    return {**REGION_NAMES, 1: "Region 1: stick (|f_t| ≤ μ f_n)",
+            2: "Region 2: slide (|f_t| = μ f_n)"}
+
+
 def _events(run) -> list:
     return list(getattr(getattr(run, "result", None), "events", None) or [])
 
@@ -259,9 +277,10 @@ def _shade_regions(ax, run, alpha=0.13) -> list[int]:
     return sorted(seen)
 
 
-def _region_handles(regions: Iterable[int], alpha=0.35) -> list[Patch]:
+def _region_handles(run, regions: Iterable[int], alpha=0.35) -> list[Patch]:
+    names = region_names(run)
     return [Patch(facecolor=REGION_COLORS.get(r, _LIGHT), alpha=alpha,
-                  label=REGION_NAMES.get(r, f"Region {r}")) for r in regions]
+                  label=names.get(r, f"Region {r}")) for r in regions]
 
 
 def _curve_join_labels(run) -> list[tuple[float, str]]:
@@ -280,6 +299,7 @@ def _curve_join_labels(run) -> list[tuple[float, str]]:
 _EVENT_STYLE = {
     # kind -> (marker, colour, legend label)
     "transition": ("v", _BLACK, "contact or stop released/closed"),
+    "friction": ("^", _BLACK, "Coulomb lock slips/sticks"),
     "limit": ("X", _VERMILLION, "joint end stop reached"),
     "join": ("|", _GREY, "roller passes a straight/arc join"),
 }
@@ -292,6 +312,8 @@ def _classify(e) -> str | None:
         return "limit" if e.kind in ("closed", "engaged") else None  # rigid / compliant
     if e.element in ("stop", "contact") and e.kind in ("released", "closed"):
         return "transition"
+    if e.element == "stop" and e.kind in ("slip", "stick"):
+        return "friction"
     return None
 
 
@@ -669,7 +691,7 @@ def plot_trajectory(run, shots: int = 7, *, path=None) -> Figure:
     # side panel: legend and the list of shots
     regions = sorted({r for *_, r in spans})
     handles = [Line2D([], [], color=REGION_COLORS.get(r, _GREY), lw=2.8,
-                      label=REGION_NAMES.get(r, f"Region {r}")) for r in regions]
+                      label=region_names(run).get(r, f"Region {r}")) for r in regions]
     handles += [Line2D([], [], color=_DARK, lw=1.0, ls="--", label="region change (from|to)"),
                 Patch(fc=_rgba(_GREY, 0.1), ec=_DARK, label="body, filled by its region"),
                 *track_handles,
@@ -702,7 +724,8 @@ def plot_contact_forces(run, *, path=None) -> Figure:
         h += ax.plot(t, fn, color=_BLACK, lw=1.8, label="f_n, normal force on the body")
     if ft is not None:
         h += ax.plot(t, ft, color=_VERMILLION, lw=1.8, ls="--",
-                     label="f_t, force of the stop (against backward motion)")
+                     label=("f_t, friction force along the travel" if _coulomb(run) else
+                            "f_t, force of the stop (against backward motion)"))
     ax.axhline(0.0, color=_GREY, lw=0.8)
     ax.set_ylabel("contact force [N]")
     _title(ax, "Contact multipliers f_n, f_t and the regions (cf. paper Fig. 6)",
@@ -717,7 +740,7 @@ def plot_contact_forces(run, *, path=None) -> Figure:
     for a in (ax, axt):
         _style(a)
     axt.set_xlim(t[0], t[-1])
-    _bottom_legend(fig, h + _region_handles(regions) + ev, ncols=2)
+    _bottom_legend(fig, h + _region_handles(run, regions) + ev, ncols=2)
     return _finish(fig, path)
 
 
@@ -775,7 +798,7 @@ def plot_orientation(run, *, path=None) -> Figure:
     axa.set_ylim(lo, hi)
     axa.set_yticks(np.arange(math.ceil(lo / 45) * 45, hi + 1e-9, 45))
     axa.set_xlim(t[0], t[-1])
-    _bottom_legend(fig, h + _region_handles(regions) + ev, ncols=3)
+    _bottom_legend(fig, h + _region_handles(run, regions) + ev, ncols=3)
     return _finish(fig, path)
 
 
@@ -873,7 +896,7 @@ def plot_singularity(run, time: float | None = None, *, ghosts: float | None = 0
     m.update(row, body_face=_rgba(REGION_COLORS.get(reg, _LIGHT), 0.3))
     handles.insert(0, Line2D([], [], color=_BLACK, lw=2.2, label=f"t = {time:.3f} s"))
     handles.append(Patch(fc=_rgba(REGION_COLORS.get(reg, _LIGHT), 0.3), ec=_BLACK,
-                         label=f"body ({REGION_NAMES.get(reg, f'Region {reg}')})"))
+                         label=f"body ({region_names(run).get(reg, f'Region {reg}')})"))
     c = m.point(row, "body_centre")
     ph = float(row["body_angle"])
     ua = np.array([math.cos(ph), math.sin(ph)])
@@ -1042,7 +1065,7 @@ def plot_joint_loads(run, *, path=None) -> Figure:
              Line2D([], [], color=_VERMILLION, lw=1.1, ls="--",
                     label="tension along the limb (> 0 pulls it apart)"),
              Line2D([], [], color=_BLUE, lw=1.3, label="torque on the distal limb")]
-    handles = lines + _region_handles(sorted({r for *_, r in region_spans(run)})) + ev
+    handles = lines + _region_handles(run, sorted({r for *_, r in region_spans(run)})) + ev
     _bottom_legend(fig, handles, ncols=3)
     return _finish(fig, path)
 
@@ -1085,7 +1108,7 @@ def plot_machine(run, *, path=None) -> Figure:
     axa.set_xlim(t[0], t[-1])
     fig.suptitle("The machine: drive load and pallet suspension", fontsize=12.5,
                  y=1 - 0.1 / 9.0, va="top")
-    handles = _region_handles(sorted({r for *_, r in region_spans(run)}))
+    handles = _region_handles(run, sorted({r for *_, r in region_spans(run)}))
     handles.append(Line2D([], [], color=_GREY, lw=0.9, ls=":",
                           label="a roller enters/leaves the turn (straight/arc join)"))
     _bottom_legend(fig, handles, ncols=3)
@@ -1148,10 +1171,11 @@ def animate(run, path, fps: int = 30, *, slowdown: float = 4.0, dpi: int = 90,
     _style(ax)
     (path_line,) = ax.plot([], [], color=_GREY, lw=1.2, zorder=2)
     mech = _Mechanism(ax, run, lw=1.6, zorder=4)
+    names = region_names(run)
     title = _title(ax, "", fontsize=10.5)
     regions = series["region"].to_numpy().astype(int) if "region" in series else None
     present = sorted(set(regions.tolist())) if regions is not None else []
-    _bottom_legend(fig, _region_handles(present, alpha=0.5), ncols=2)
+    _bottom_legend(fig, _region_handles(run, present, alpha=0.5), ncols=2)
 
     def update(k):
         row = series.iloc[int(k)].to_dict()
@@ -1160,7 +1184,7 @@ def animate(run, path, fps: int = 30, *, slowdown: float = 4.0, dpi: int = 90,
         if trail:
             path_line.set_data(x[: k + 1], y[: k + 1])
         title.set_text(f"t = {t[k]:.3f} s   θ_w = {row['pallet_angle'] * DEG:.0f}°   "
-                       f"{REGION_NAMES.get(reg, '')}")
+                       f"{names.get(reg, '')}")
         return [*mech.artists(), path_line, title]
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False, cache_frame_data=False)
