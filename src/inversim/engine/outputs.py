@@ -147,7 +147,7 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
                 r += n
             r_full += n
         if has_friction and slipping_contacts(model, data, work, m):
-            _add_sliding_friction(model, data, work, m, gen_out[p])
+            _add_sliding_friction(work, m, gen_out[p])
         kin = 0.0
         for k in range(nq):
             kin += 0.5 * model.mass[k] * qd[k] * qd[k]
@@ -160,25 +160,19 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
 
 
 @kernel
-def _add_sliding_friction(model, data, work, m, gen):
+def _add_sliding_friction(work, m, gen):
     """Add to ``gen[c]`` the friction force ``s mu f_n`` of every normal contact ``c`` that
-    slips: its row's force direction is then ``J_n + s mu J_t`` (``work.fjac``, from the
-    last accelerations), not the ``J_n`` already counted."""
-    r = 0
-    for c in range(model.con_kind.shape[0]):
-        if data.active[c] != 1:
-            continue
-        n = model.con_rows[c]
-        p = model.con_friction_partner[c]
-        if p >= 0 and data.active[p] == 0 and model.con_friction[c] != 0.0:
-            for j in range(n):
-                li = work.lam[r + j]
-                for slot in range(2):
-                    if work.rows_body[r + j, slot] >= 0:
-                        for k in range(3):
-                            o = 3 * slot + k
-                            gen[c, slot, k] += (work.fjac[r + j, o] - work.jac[r + j, o]) * li
-        r += n
+    slips: the last accelerations took the sliding-friction path, whose force directions
+    ``work.fjac`` are the Jacobian except on those rows, ``J_n + s mu J_t``
+    (:func:`~inversim.engine.dynamics.friction_directions`); ``J_n`` is already counted."""
+    for i in range(m):
+        c = work.row_con[i]
+        li = work.lam[i]
+        for slot in range(2):
+            if work.rows_body[i, slot] >= 0:
+                for k in range(3):
+                    o = 3 * slot + k
+                    gen[c, slot, k] += (work.fjac[i, o] - work.jac[i, o]) * li
 
 
 @entry
