@@ -144,6 +144,14 @@ def test_local_bad_input():
         default_bounds(ev, ["q"])
 
 
+def test_sobol_intervals_are_reproducible_with_seed_0():
+    # SALib seeds its bootstrap only "if seed:", so seed 0 once gave other intervals each run
+    ev = IshigamiEvaluator()
+    a, b = (sobol(ev, ev.bounds(), 256, seed=0, workers=1, progress=False) for _ in range(2))
+    for col in ("S1_conf", "ST_conf"):
+        assert a[col].tolist() == b[col].tolist(), col
+
+
 def test_sobol_ishigami_against_analytic_indices():
     ev = IshigamiEvaluator()
     ref = ev.analytic_indices()

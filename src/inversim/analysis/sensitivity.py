@@ -459,6 +459,13 @@ def _positive_int(x: Any, what: str, minimum: int = 1) -> int:
     return int(x)
 
 
+def _bootstrap_seed(seed: int) -> int:
+    """The seed handed to SALib's Sobol bootstrap, derived from ``seed`` and never 0: SALib
+    seeds its resampling only ``if seed:``, so a seed of 0 left the confidence intervals
+    unseeded (they changed from run to run; a test's 0.1 bound once failed at 0.1001)."""
+    return int(np.random.default_rng(seed).integers(1, 2**31))
+
+
 def _seed(seed: int | None) -> int:
     if seed is None:
         return int(np.random.SeedSequence().entropy % (2**32))
@@ -781,7 +788,7 @@ def sobol(
                 num_resamples=num_resamples,
                 conf_level=conf_level,
                 print_to_console=False,
-                seed=seed,
+                seed=_bootstrap_seed(seed),
             )
         for j, p in enumerate(names):
             out.append(
