@@ -11,6 +11,7 @@ import pytest
 
 from inversim.engine import (
     AssemblyError,
+    CircularArc,
     CompositePath,
     Line,
     ModelError,
@@ -428,3 +429,71 @@ def test_memoized_body_frames_never_go_stale():
     np.testing.assert_array_equal(reused.frames[:, 0], angles)
     np.testing.assert_allclose(reused.frames[:, 1], np.cos(angles), rtol=0, atol=1e-16)
     np.testing.assert_allclose(reused.frames[:, 2], np.sin(angles), rtol=0, atol=1e-16)
+
+
+def test_event_points_hold_both_sides_of_an_impact():
+    # a ball dropped onto the floor: the output grid misses the impact; with event_points
+    # the run also holds the state just before it (falling at g t1) and just after it
+    # (rising at e g t1), both at the impact's time, and the grid's points are unchanged
+    height, e, mass = 0.3, 0.6, 0.1
+    s = System()
+    ball = s.add_body("ball", mass, 1e-5, (0.0, height))
+    s.add_point_on_curve("floor", ball, (0.0, 0.0), Line((-1.0, 0.0), (1.0, 0.0)),
+                         unilateral=True, initially_active=False, restitution=e,
+                         max_distance=1.0)
+    grid = np.linspace(0.0, 0.4, 9)  # 0.05 s apart; t1 = 0.247 s lies between
+    plain = simulate(s, 0.4, t_eval=grid, rtol=1e-12, atol=1e-14)
+    both = simulate(s, 0.4, t_eval=grid, rtol=1e-12, atol=1e-14, event_points=True)
+    t1 = math.sqrt(2 * height / G)
+    assert not plain.at_event.any() and plain.t.size == grid.size
+    assert both.at_event.sum() == 2 and both.t.size == grid.size + 2
+    np.testing.assert_array_equal(both.t[~both.at_event], grid)
+    np.testing.assert_array_equal(both.q[~both.at_event], plain.q)
+    k = np.flatnonzero(both.at_event)
+    assert np.all(np.abs(both.t[k] - t1) < 1e-9)
+    vy = both.qd[k, 1]
+    assert abs(vy[0] + G * t1) < 1e-8 and abs(vy[1] - e * G * t1) < 1e-8
+    # the mode of each side: the floor's gap still open before, bounced open after
+    assert list(both.segment[k]) == [0, 1]
+    # the impact's loss counts from the point after it
+    eb = both.energy_balance()
+    loss = 0.5 * mass * (G * t1) ** 2 * (1 - e**2)
+    assert eb["impact_loss"].iloc[k[0]] == 0.0 and abs(eb["impact_loss"].iloc[k[1]] - loss) < 1e-9
+    assert np.abs(eb["error"]).max() < 1e-9
+
+
+def test_result_at_evaluates_between_outputs_against_the_analytic_normal_force():
+    # a particle sliding off the top of a frictionless circle, output only at its ends: the
+    # run evaluated at any time on its kept steps satisfies the constraint, and its normal
+    # force is m (g cos(theta) - v^2 / R) with v^2 = 2 g R (cos(theta0) - cos(theta)), from
+    # each point's own angle (energy conservation, independent of the integration)
+    radius, theta0, mass = 0.5, 0.05, 0.2
+    s = System()
+    pos = radius * np.array([math.sin(theta0), math.cos(theta0)])
+    ball = s.add_body("ball", mass=mass, inertia=1e-6, position=tuple(pos))
+    arc = CircularArc((0.0, 0.0), radius, math.pi / 2 + 0.2, -math.pi)
+    s.add_point_on_curve("surface", ball, (0.0, 0.0), arc, unilateral=True)
+    r = simulate(s, 1.0, t_eval=[0.0, 1.0], rtol=1e-12, atol=1e-14, dense_output=True)
+    assert r.status == "success", r.message
+    release = next(ev.time for ev in r.events if ev.kind == "released")
+    times = np.linspace(0.0, release, 57)[1:]
+    at = r.at(times)
+    np.testing.assert_array_equal(at.t, times)
+    xy = at.point("ball", (0.0, 0.0))
+    cos_theta = xy[:, 1] / radius
+    assert np.abs(np.hypot(xy[:, 0], xy[:, 1]) - radius).max() < 1e-13
+    expected = mass * G * (3 * cos_theta - 2 * math.cos(theta0))
+    normal = at.multiplier("surface")[:, 0]
+    assert np.abs(normal - expected).max() < 1e-9 * mass * G
+    assert abs(normal[-1]) < 1e-7  # it lets go where the force reaches zero
+    # after the release the point is free: no force, and the same mode as the run's end
+    after = r.at([release + 0.1, 1.0])
+    assert np.all(after.multiplier("surface") == 0.0)
+    assert list(after.segment) == [1, 1] and not after.active[:, 0].any()
+    # the run's own output points, evaluated again, are what it reported
+    again = r.at(r.t)
+    np.testing.assert_allclose(again.q, r.q, rtol=0, atol=1e-13)
+    with pytest.raises(SimulationError, match="outside the run"):
+        r.at([1.5])
+    with pytest.raises(SimulationError, match="dense_output=True"):
+        simulate(s, 0.1, t_eval=[0.1]).at([0.05])

@@ -96,6 +96,43 @@ def test_default_tolerance_is_converged(default_run):
             assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 1e-5 * abs(b["joints"][j][k])
 
 
+def test_peaks_do_not_depend_on_the_output_step(default_run):
+    # The legs straighten into the ankle limit: the toe force rises from ~100 N to ~1190 N
+    # in 4 ms and peaks ~80 us before the limit's impact, between output points.  The
+    # summary's peaks are searched on the integrator's continuous extension, so a 2 ms and
+    # a 0.25 ms grid give the same peaks (the 2 ms grid alone gave 375 N for the toe).
+    fine = run_inversion({"output_step": 0.00025})
+    a, b = default_run.summary, fine.summary
+    for j in ("toe", "ankle", "knee", "hip"):
+        for k in ("force_peak", "tension_peak", "torque_peak"):
+            assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 2e-4 * abs(b["joints"][j][k]), \
+                (j, k, a["joints"][j][k], b["joints"][j][k])
+        for k in ("force_peak_time", "torque_peak_time"):
+            assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 2e-5, (j, k)
+        # never below the largest sample of the series
+        assert a["joints"][j]["force_peak"] >= default_run.series[f"{j}_force"].max()
+    assert a["joints"]["toe"]["force_peak"] > 1000.0
+    for k in ("peak_chain_force", "peak_drive_power", "peak_body_angular_velocity",
+              "body_angle_min_deg"):
+        assert abs(a[k] - b[k]) <= 2e-4 * abs(b[k]), (k, a[k], b[k])
+
+
+def test_series_holds_both_sides_of_every_event(default_run):
+    s = default_run.series
+    at = s["at_event"].to_numpy()
+    grid = s["t"].to_numpy()[~at]
+    dt = default_run.params["output_step"]
+    np.testing.assert_allclose(np.diff(grid), dt, rtol=0, atol=1e-12)
+    event_times = {e.time for e in default_run.result.events}
+    assert set(s["t"].to_numpy()[at]) == event_times
+    assert at.sum() == 2 * len(event_times)  # a pair per event (or events at one time)
+    # the lift-off: in contact just before (region 2), free just after (region 3)
+    lift = default_run.summary["lift_off_time"]
+    rows = s[at & (s["t"] == lift)]
+    assert list(rows["region"]) == [2, 3]
+    assert rows["f_n"].iloc[0] == pytest.approx(0.0, abs=1e-6) and rows["f_n"].iloc[1] == 0.0
+
+
 def test_a_crossing_is_reported_once():
     # at rtol 3e-6 the first-order step across the back roller's curve join (0.424 s) fell
     # short of it, and the restart reported the same join again 1.2e-10 s later

@@ -333,6 +333,44 @@ def _other_crossing(model, data, work, g_event, t, h, y, y_new, f0, f1, K, p_, g
     return False
 
 
+StepRecord = namedtuple("StepRecord", ["t", "h", "y0", "y1", "f1", "K", "con_state"])
+"""Every accepted step, for a continuous extension of the whole run after it
+(:meth:`inversim.engine.result.Result.at`): its start ``t`` and length ``h``, the state at
+its start ``y0`` (projected) and end ``y1`` (before projection), the derivative there ``f1``,
+its stages ``K`` (steps x stages x state) and the constraints' state at its start
+(``con_state``: warm starts such as the nearest point on a curve, a friction lock's
+anchor).  Empty arrays (0 rows): nothing is kept."""
+
+
+def step_record(capacity: int, n_stages: int, n_state: int, n_constraints: int) -> StepRecord:
+    """Uninitialized room for ``capacity`` steps (0: keep none)."""
+    return StepRecord(np.empty(capacity), np.empty(capacity), np.empty((capacity, n_state)),
+                      np.empty((capacity, n_state)), np.empty((capacity, n_state)),
+                      np.empty((capacity, n_stages, n_state)),
+                      np.empty((capacity, n_constraints)))
+
+
+@kernel(inline=True)
+def _keep_step(steps, pos, data, t, h, y, y_new, f1, K):
+    """Record an accepted step at ``pos`` if steps are kept; returns the next position.
+    ``data.con_state`` then holds the warm starts of the step's last stage, close to its
+    start."""
+    if steps.t.shape[0] == 0:
+        return pos
+    steps.t[pos] = t
+    steps.h[pos] = h
+    for i in range(y.shape[0]):
+        steps.y0[pos, i] = y[i]
+        steps.y1[pos, i] = y_new[i]
+        steps.f1[pos, i] = f1[i]
+    for s in range(K.shape[0]):
+        for i in range(y.shape[0]):
+            steps.K[pos, s, i] = K[s, i]
+    for c in range(data.con_state.shape[0]):
+        steps.con_state[pos, c] = data.con_state[c]
+    return pos + 1
+
+
 StepScratch = namedtuple("StepScratch", ["K", "y_new", "y_stage", "f0", "f1", "ytmp",
                                          "g_new", "ignored", "bracket"])
 """Scratch arrays of :func:`integrate` (from :func:`step_scratch`): passed in, so that the
@@ -355,12 +393,14 @@ def integrate(
     model, data, work, c_, a_, b_, e_, p_, error_order, adaptive,
     t0, t_end, y, h_in, rtol, atol, max_step, max_steps, proj_tol, proj_iter,
     t_eval, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps,
-    counters, stats, g_prev, ignore_before, cross_end, restart, scratch,
+    counters, stats, g_prev, ignore_before, cross_end, restart, scratch, steps, step_pos,
 ):
     """Integrate in place from ``t0`` towards ``t_end``; ``scratch`` a :class:`StepScratch`
     for this tableau's stage count, the state's size and the model's guards.
 
-    Returns ``(status, t, h_next, event_guard, eval_pos, rec_pos)``.  ``counters`` (int64):
+    Returns ``(status, t, h_next, event_guard, eval_pos, rec_pos, step_pos)``; ``steps``
+    (a :class:`StepRecord`, from ``step_pos`` on) receives every accepted step if it has
+    room for any (``STATUS_RECORD_FULL`` when it is full).  ``counters`` (int64):
     steps, rejected, rhs evaluations, projection iterations, rank deficiency of the
     active rows at the last step; ``stats`` (float): largest
     position and velocity residual found before projection.  ``g_prev`` holds the guard values
@@ -403,7 +443,7 @@ def integrate(
             counters[4] = work.rank[1]
     span = t_end - t0
     if span <= 0.0:
-        return STATUS_DONE, t, h_in, -1, eval_pos, rec_pos
+        return STATUS_DONE, t, h_in, -1, eval_pos, rec_pos, step_pos
     if adaptive:
         h = h_in if h_in > 0.0 else initial_step(
             model, data, work, t, y, f0, error_order, rtol, atol, max_step, span, y_new, f1)
@@ -431,9 +471,11 @@ def integrate(
     h_wanted = h
     while True:
         if counters[0] >= max_steps:
-            return STATUS_MAX_STEPS, t, h, -1, eval_pos, rec_pos
+            return STATUS_MAX_STEPS, t, h, -1, eval_pos, rec_pos, step_pos
         if record_steps and rec_pos >= rec_t.shape[0]:
-            return STATUS_RECORD_FULL, t, h, -1, eval_pos, rec_pos
+            return STATUS_RECORD_FULL, t, h, -1, eval_pos, rec_pos, step_pos
+        if steps.t.shape[0] > 0 and step_pos >= steps.t.shape[0]:
+            return STATUS_RECORD_FULL, t, h, -1, eval_pos, rec_pos, step_pos
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         last = False
         if t_stop <= t:
@@ -444,11 +486,11 @@ def integrate(
             h = t_stop - t
             last = True
         if h < min_step:
-            return STATUS_STEP_TOO_SMALL, t, h, -1, eval_pos, rec_pos
+            return STATUS_STEP_TOO_SMALL, t, h, -1, eval_pos, rec_pos, step_pos
         finite = _stages(model, data, work, c_, a_, b_, t, y, f0, h, K, y_stage, y_new,
                          counters)
         if not adaptive and not finite:
-            return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos
+            return STATUS_NOT_FINITE, t, h, -1, eval_pos, rec_pos, step_pos
         err = 0.0
         factor = 1.0
         if adaptive:
@@ -488,7 +530,7 @@ def integrate(
                                  counters, stats, False):
                 for i in range(n):
                     y[i] = y_new[i]
-                return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos
+                return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos, step_pos
             rhs(model, data, work, t_new, y_new, f1)
             counters[2] += 1
         # events on the unprojected continuous extension
@@ -579,6 +621,7 @@ def integrate(
                     # the wrong order): retake this shorter, accurate step and locate again
                     h = h_event
                     continue
+                step_pos = _keep_step(steps, step_pos, data, t, h_event, y, y_new, f1, K)
                 while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
                     theta = (t_eval[eval_pos] - t) / h_event
                     dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
@@ -642,20 +685,21 @@ def integrate(
             # restart with the step that reached the switch (a rejected one's length was the
             # controller's choice before the switch spoilt its estimate)
             h_next = h * max(factor, 0.2) if accurate else h
-            return STATUS_EVENT, t_hit, h_next, event_g, eval_pos, rec_pos
+            return STATUS_EVENT, t_hit, h_next, event_g, eval_pos, rec_pos, step_pos
         # dense output on the user's grid
         while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_new:
             theta = (t_eval[eval_pos] - t) / h
             dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
             _copy_row(out_y, eval_pos, ytmp)
             eval_pos += 1
+        step_pos = _keep_step(steps, step_pos, data, t, h, y, y_new, f1, K)
         # accept, then (adaptive: the fixed step's end is projected already) project onto
         # the constraints
         for i in range(n):
             y[i] = y_new[i]
         if adaptive and not _project_step(model, data, work, t_new, y, proj_tol, proj_iter,
                                           counters, stats, rows_ready):
-            return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos
+            return STATUS_PROJECTION_FAILED, t_new, h, -1, eval_pos, rec_pos, step_pos
         t = t_new
         counters[0] += 1
         for i in range(n):
@@ -679,7 +723,7 @@ def integrate(
             counters[4] = work.rank[1]
             if adaptive:
                 h = min(h * factor, max_step)
-            return STATUS_RANK_CHANGE, t, h, -1, eval_pos, rec_pos
+            return STATUS_RANK_CHANGE, t, h, -1, eval_pos, rec_pos, step_pos
         step_rejected = False
         if last:
             break
@@ -696,4 +740,4 @@ def integrate(
             _copy_row(out_y, eval_pos, y)
             eval_pos += 1
         t = t_past
-    return STATUS_DONE, t, h, -1, eval_pos, rec_pos
+    return STATUS_DONE, t, h, -1, eval_pos, rec_pos, step_pos

@@ -42,6 +42,48 @@ def _fmt(v):
 
 
 @dataclass
+class DenseOutput:
+    """What :meth:`Result.at` needs to evaluate a run at any time: every accepted step
+    (``t``, ``h``, ``y0``, ``y1``, ``f1``, ``K``, ``con_state`` as in
+    :class:`~inversim.engine.integrate.StepRecord`), the tableau's dense-output
+    coefficients ``p`` (empty: cubic Hermite), the segment (mode) of each step, each
+    segment's mode ``(active, con_state, slip_sign, frc_state)``, the impacts and the
+    projection tolerance."""
+
+    p: np.ndarray
+    t: np.ndarray
+    h: np.ndarray
+    y0: np.ndarray
+    y1: np.ndarray
+    f1: np.ndarray
+    K: np.ndarray
+    con_state: np.ndarray
+    segment: np.ndarray
+    modes: list
+    impact_losses: list
+    tol: float
+
+    def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The integrator's states at ``times`` on its continuous extension, and the step
+        each time lies in (``t < time <= t + h``; the first step for its own start)."""
+        k = np.clip(np.searchsorted(self.t, times, side="left") - 1, 0, self.t.size - 1)
+        h = self.h[k]
+        theta = np.clip((times - self.t[k]) / h, 0.0, 1.0)
+        if self.p.shape[0]:
+            powers = theta[:, None] ** np.arange(1, self.p.shape[1] + 1)
+            coef = (powers @ self.p.T) * h[:, None]  # (points, stages)
+            return self.y0[k] + np.einsum("ms,msn->mn", coef, self.K[k]), k
+        t2 = theta * theta
+        t3 = t2 * theta
+        h00, h10 = 2 * t3 - 3 * t2 + 1, t3 - 2 * t2 + theta
+        h01, h11 = -2 * t3 + 3 * t2, t3 - t2
+        f0 = self.K[k, 0]
+        ys = (h00[:, None] * self.y0[k] + (h10 * h)[:, None] * f0 + h01[:, None] * self.y1[k]
+              + (h11 * h)[:, None] * self.f1[k])
+        return ys, k
+
+
+@dataclass
 class Result:
     """Outcome of :func:`~inversim.engine.simulate`.
 
@@ -68,9 +110,18 @@ class Result:
         For a normal contact with Coulomb friction whose lock slips: the sign ``s`` of its
         friction force ``s mu f_n`` along the lock's row (the sign the lock's multiplier had
         when it let go); 0 elsewhere.
+    at_event : (n,) bool array
+        The points at an event, two per event at its time: the state just before it (in the
+        mode before it) and just after its reset (``simulate(..., event_points=True)``, and
+        always when every step is output); False at the output times asked for.
+    segment : (n,) int array
+        The stretch between events each point belongs to (0 before the first event; one
+        more after each event, also one that changes no mode, such as a curve join).
     energy : dict of (n,) arrays
     events : list of Event
     assembly : AssemblyReport or None
+    dense : DenseOutput or None
+        The steps behind :meth:`at` (``simulate(..., dense_output=True)``).
     """
 
     compiled: Any
@@ -92,6 +143,9 @@ class Result:
     events: list[Event]
     assembly: Any = None
     slip_sign: np.ndarray | None = None
+    at_event: np.ndarray | None = None
+    segment: np.ndarray | None = None
+    dense: DenseOutput | None = None
     _trig_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
@@ -114,6 +168,28 @@ class Result:
                 a.flags.writeable = False  # shared between callers
             self._trig_cache[index] = cs
         return cs
+
+    def at(self, times) -> Result:
+        """The run evaluated at ``times`` (s, non-decreasing, within the run) on the
+        integrator's own continuous extension, with everything a :class:`Result` holds
+        (projected states, accelerations, multipliers, forces, residuals, energies) as at
+        its output times.  Needs ``simulate(..., dense_output=True)``.
+
+        A time exactly at an event gives the state just before it (use the result's
+        ``at_event`` points for the state after).
+
+        Examples
+        --------
+        >>> from inversim.engine import System, simulate
+        >>> s = System()
+        >>> ball = s.add_body("ball", mass=1.0, inertia=1e-3, position=(0.0, 0.0))
+        >>> r = simulate(s, 0.5, t_eval=[0.0, 0.5], dense_output=True)
+        >>> round(float(r.at([0.25]).coordinate("ball.y")[0]), 6)   # -g t^2 / 2
+        -0.306281
+        """
+        from .simulate import evaluate_at
+
+        return evaluate_at(self, times)
 
     def __repr__(self) -> str:
         return (f"Result(status={self.status!r}, t=[{self.t[0]:.4g}, {self.t[-1]:.4g}] s, "
@@ -247,10 +323,13 @@ class Result:
     # --------------------------------------------------------------- export
     def to_frame(self):
         """A wide table: time, every coordinate, rate and acceleration, every multiplier and
-        residual, and the energy terms; one row per output time."""
+        residual, and the energy terms; one row per output point (``at_event`` marks the
+        points on both sides of an event)."""
         import pandas as pd
 
         cols: dict[str, np.ndarray] = {"t": self.t}
+        if self.at_event is not None:
+            cols["at_event"] = self.at_event
         names = self.compiled.coordinate_names
         for k, n in enumerate(names):
             cols[n] = self.q[:, k]

@@ -27,12 +27,13 @@ from .integrate import (
     STATUS_RECORD_FULL,
     STATUS_STEP_TOO_SMALL,
     integrate,
+    step_record,
     step_scratch,
 )
 from .integrators import METHODS
 from .outputs import evaluate_segments, impact
 from .projection import project_entry as project
-from .result import Event, Result
+from .result import DenseOutput, Event, Result
 from .system import CompiledSystem, System
 from .types import (
     GUARD_COORDINATE,
@@ -78,6 +79,8 @@ def simulate(
     q0=None,
     qd0=None,
     data=None,
+    event_points: bool = False,
+    dense_output: bool = False,
 ) -> Result:
     """Simulate a system from ``t_start`` to ``t_end``.
 
@@ -109,6 +112,18 @@ def simulate(
         an infinite sequence of ever smaller bounces in finite time (Zeno), and the run stops.
     q0, qd0, data
         Initial coordinates, velocities and mode flags instead of the system's.
+    event_points : bool
+        With ``t_eval``, also output the state on both sides of every event, at its time:
+        just before it (in the mode before it) and just after its reset (in the new mode).
+        A force growing into an impact or a limit peaks there, between output times, and
+        a grid alone can miss most of it (the inverter's toe force: 375 N on a 2 ms grid,
+        1190 N at the ankle limit's impact).  ``Result.at_event`` marks these points; the
+        times are then non-decreasing (each event's time appears twice).  Without
+        ``t_eval`` every accepted step is output, and the events are always included.
+    dense_output : bool
+        Keep every accepted step (its stages and states, ~4 kB per step for the inverter), so that
+        :meth:`Result.at` evaluates the run at any time afterwards on the integrator's own
+        continuous extension, e.g. to find where a force peaks between output times.
 
     Returns
     -------
@@ -182,7 +197,16 @@ def simulate(
     ng = model.guard_kind.shape[0]
     g_prev = np.zeros(max(ng, 1))
     scratch = step_scratch(tab.c.shape[0], ny, ng)
+    # room for the steps of most runs at once (np.empty: pages are touched only when
+    # written): a full record returns from the loop, and the restart takes slightly
+    # different steps than an uninterrupted loop would (within the tolerance)
+    steps = step_record(1024 if dense_output else 0, tab.c.shape[0], ny,
+                        model.con_kind.shape[0])
+    step_pos = 0
+    step_segment: list[int] = [0]  # the first step of each segment
     events: list[Event] = []
+    # with event_points: (grid points before it, time, state before, state after) per event
+    event_rows: list[tuple[int, float, np.ndarray, np.ndarray]] = []
     impact_losses: list[list] = []  # [time, energy lost, first output after, drive work]
     scale = _force_scale(compiled)
     driver = _Driver(compiled, data, work, events, impact_losses, scale, projection_tolerance,
@@ -212,19 +236,23 @@ def simulate(
     restart = 1  # integrate() computes the guards at the start (2: and re-arms, after an event)
     while status == "success":
         target = stops[stop_i]
-        code, t, h_next, g_hit, eval_pos, rec_pos = integrate(
+        code, t, h_next, g_hit, eval_pos, rec_pos, step_pos = integrate(
             model, data, work, tab.c, tab.a, tab.b, tab.e, tab.p, tab.error_order, adaptive,
             t, target, y, h, rtol, atol, max_step, max_steps, projection_tolerance, 20,
             t_eval_arr, eval_pos, out_y, rec_t, rec_y, rec_pos, record_steps, counters, stats,
-            g_prev, ignore_before, stop_i < len(stops) - 1, restart, scratch,
+            g_prev, ignore_before, stop_i < len(stops) - 1, restart, scratch, steps,
+            step_pos,
         )
         ignore_before = -math.inf
         restart = 0
         if adaptive:
             h = h_next
         if code == STATUS_RECORD_FULL:
-            rec_t = np.concatenate([rec_t, np.zeros(rec_t.size)])
-            rec_y = np.vstack([rec_y, np.zeros_like(rec_y)])
+            if record_steps and rec_pos >= rec_t.size:
+                rec_t = np.concatenate([rec_t, np.zeros(rec_t.size)])
+                rec_y = np.vstack([rec_y, np.zeros_like(rec_y)])
+            if dense_output and step_pos >= steps.t.size:
+                steps = type(steps)(*(np.concatenate([a, np.empty_like(a)]) for a in steps))
             continue
         if code in FAILURES:
             status = "failed"
@@ -239,11 +267,17 @@ def simulate(
                 status, message = "failed", f"more than max_events = {max_events} events " \
                     f"(chattering contact?) by t = {t:.9g} s"
                 break
+            before = y.copy() if event_points and not record_steps else None
             terminal = driver.handle(int(g_hit), t, y)
             if driver.unsettled:
                 status, message = "failed", driver.unsettled
                 break
             out_index = eval_pos if not record_steps else rec_pos - 1
+            if before is not None:
+                # the new mode's first point is the state after the event, in the merged
+                # numbering (every earlier event adds two points before the grid's)
+                event_rows.append((eval_pos, t, before, y.copy()))
+                out_index = eval_pos + 2 * len(event_rows) - 1
             if record_steps:
                 # the point at the event belongs to the old mode; repeat it for the new one
                 if rec_pos >= rec_t.size:
@@ -255,6 +289,7 @@ def simulate(
                 out_index = rec_pos - 1
             segments.append((out_index, data.active.copy(), data.con_state.copy(),
                              data.slip_sign.copy(), data.frc_state.copy()))
+            step_segment.append(step_pos)
             for entry in impact_losses:
                 if entry[2] is None:
                     entry[2] = out_index
@@ -272,10 +307,12 @@ def simulate(
     if record_steps:
         ts = rec_t[:rec_pos].copy()
         ys = rec_y[:rec_pos].copy()
+        at_event = np.zeros(ts.size, dtype=bool)
+        for seg in segments[1:]:  # a restart's first point and the one before it
+            at_event[max(seg[0] - 1, 0):seg[0] + 1] = True
     else:
         n_out = eval_pos
-        ts = t_eval_arr[:n_out].copy()
-        ys = out_y[:n_out].copy()
+        ts, ys, at_event = _merge_event_rows(t_eval_arr[:n_out], out_y[:n_out], event_rows)
     counters_out = {
         "steps": int(counters[0]), "rejected_steps": int(counters[1]),
         "rhs_evaluations": int(counters[2]), "projection_iterations": int(counters[3]),
@@ -284,6 +321,15 @@ def simulate(
     }
     result = _collect(compiled, data, work, ts, ys, segments, events, impact_losses, status,
                       message, counters_out, report, projection_tolerance)
+    result.at_event = at_event
+    if dense_output:
+        first = np.array(step_segment, dtype=np.int64)
+        which = np.searchsorted(first, np.arange(step_pos), side="right") - 1
+        # views: the record was allocated for this run (and its unwritten pages never
+        # touched), so nothing needs copying
+        result.dense = DenseOutput(tab.p, *(a[:step_pos] for a in steps), which,
+                                   [seg[1:] for seg in segments], impact_losses,
+                                   projection_tolerance)
     compiled.return_work(work)  # nothing of the run refers to it any more
     return result
 
@@ -566,6 +612,70 @@ def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:
             "at a toggle (dead-centre) position")
 
 
+def evaluate_at(result: Result, times) -> Result:
+    """:meth:`Result.at`: ``result`` evaluated at ``times`` on its kept steps."""
+    d = result.dense
+    if d is None:
+        raise SimulationError("this result kept no steps: simulate(..., dense_output=True) "
+                              "is needed to evaluate it between output times")
+    ts = np.asarray(times, dtype=float).ravel()
+    if d.t.size == 0:
+        raise SimulationError("this result has no accepted step to evaluate")
+    t_first, t_last = float(d.t[0]), float(d.t[-1] + d.h[-1])
+    if ts.size and not (ts.min() >= t_first - 1e-12 and ts.max() <= t_last + 1e-12):
+        raise SimulationError(f"times span [{ts.min()}, {ts.max()}] s, outside the run's "
+                              f"steps [{t_first}, {t_last}] s")
+    if np.any(np.diff(ts) < 0):
+        raise SimulationError("times must be non-decreasing")
+    compiled = result.compiled
+    ys, k = d.states(ts)
+    # every point is a segment of its own: its step's mode, with the constraints' state
+    # (warm starts) of that step
+    segments = []
+    for i, step in enumerate(k.tolist()):
+        active, _, slip_sign, frc_state = d.modes[d.segment[step]]
+        segments.append((i, active, d.con_state[step], slip_sign, frc_state))
+    # an impact's loss counts after its time (a time at an event is before it, see at())
+    losses = [[t, e, int(np.searchsorted(ts, t, side="right")), w]
+              for t, e, _, w in d.impact_losses]
+    work = compiled.borrow_work()
+    counters = dict(result.counters)
+    sub = _collect(compiled, None, work, ts, ys, segments or [(0, *d.modes[0])], [], losses,
+                   result.status, f"evaluated at {ts.size} times of: {result.message}",
+                   counters, result.assembly, d.tol)
+    compiled.return_work(work)
+    sub.at_event = np.zeros(ts.size, dtype=bool)
+    sub.segment = d.segment[k].copy()
+    return sub
+
+
+def _merge_event_rows(ts, ys, event_rows):
+    """The output grid ``ts``/``ys`` with, at each event, its two states (before, after)
+    inserted after the grid points that precede it; returns ``(t, y, at_event)``."""
+    if not event_rows:
+        return ts.copy(), ys.copy(), np.zeros(ts.size, dtype=bool)
+    n = ts.size + 2 * len(event_rows)
+    t_all = np.empty(n)
+    y_all = np.empty((n, ys.shape[1]))
+    at_event = np.zeros(n, dtype=bool)
+    pos = 0
+    grid = 0
+    for grid_pos, t, before, after in event_rows:
+        k = grid_pos - grid
+        t_all[pos:pos + k] = ts[grid:grid_pos]
+        y_all[pos:pos + k] = ys[grid:grid_pos]
+        pos += k
+        grid = grid_pos
+        t_all[pos:pos + 2] = t
+        y_all[pos] = before
+        y_all[pos + 1] = after
+        at_event[pos:pos + 2] = True
+        pos += 2
+    t_all[pos:] = ts[grid:]
+    y_all[pos:] = ys[grid:]
+    return t_all, y_all, at_event
+
+
 def _force_scale(compiled) -> float:
     g = float(np.hypot(*compiled.system.gravity))
     total = float(sum(b.mass for b in compiled.system.bodies))
@@ -600,6 +710,7 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
                       ts, ys, True, tol, qdd, lam, phit, gen, pres, vres, energy, drift)
     for k in range(len(segments)):
         active[bounds[k]:bounds[k + 1]] = modes[k].astype(bool)
+    segment = np.repeat(np.arange(len(segments)), np.diff(bounds))
     slip_sign = np.zeros((n, nc))
     for c, lock in compiled.friction_contacts:
         # the sign where the contact slips (Data keeps the last one after it sticks again)
@@ -621,4 +732,5 @@ def _collect(compiled, data, work, ts, ys, segments, events, impact_losses, stat
         "power_applied": energy[:, 4],
     }
     return Result(compiled, status, message, counters, ts, q, qd, qdd, lam, phit, gen, pres,
-                  vres, drift, active, energy_d, events, report, slip_sign=slip_sign)
+                  vres, drift, active, energy_d, events, report, slip_sign=slip_sign,
+                  segment=segment)

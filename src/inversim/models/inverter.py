@@ -397,7 +397,8 @@ def run_inversion(params=None, *, prepared=None, t_eval=None) -> Inversion:
         t_eval = t_eval[t_eval <= duration + 1e-12]
     try:
         result = simulate(compiled, duration, t_eval=t_eval, method=p["integrator"],
-                          rtol=p["rtol"], atol=p["atol"], q0=q, qd0=qd, assemble=False)
+                          rtol=p["rtol"], atol=p["atol"], q0=q, qd0=qd, assemble=False,
+                          event_points=True, dense_output=True)
     except ModelError as exc:
         raise GeometryError(str(exc)) from None
     result.assembly = report

@@ -35,14 +35,112 @@ def _angle(result, body):
     return result.coordinate(f"{body}.theta")
 
 
+PEAK_SAMPLES = 16  # per window and level of the peak refinement (two levels)
+
+
 def series_and_summary(model, result):
     """The time series as a dict of column arrays (``Inversion.series`` makes the DataFrame
     on first use: a sweep reads only the summary, and building the frame cost 2.7 ms of a
-    ~35 ms run) and the summary."""
+    ~35 ms run) and the summary, its peaks refined between output points
+    (:func:`refine_peaks`) where the result kept its steps."""
+    cols = _columns(model, result)
+    peaks = _peaks(cols)
+    if result.dense is not None:
+        peaks = refine_peaks(model, result, cols, peaks)
+    return cols, _summary(model, result, cols, peaks)
+
+
+# the summary's extrema: key -> (column, kind); kind "max", "abs" (largest magnitude, the
+# signed value reported) or "min"
+PEAKS = {
+    **{(j, "force"): (f"{j}_force", "max") for j in JOINTS},
+    **{(j, "tension"): (f"{j}_tension", "max") for j in JOINTS},
+    **{(j, "torque"): (f"{j}_torque", "abs") for j in JOINTS},
+    "chain_force": ("chain_force", "abs"),
+    "drive_power": ("drive_power", "abs"),
+    "body_angular_velocity": ("body_angular_velocity", "abs"),
+    "body_angle": ("body_angle", "min"),
+}
+
+
+def _score(values, kind):
+    return values if kind == "max" else (np.abs(values) if kind == "abs" else -values)
+
+
+def _peaks(cols) -> dict:
+    """Each extremum of :data:`PEAKS` over the points of ``cols``: key -> (value, time,
+    index)."""
+    out = {}
+    for key, (column, kind) in PEAKS.items():
+        v = cols[column]
+        k = int(np.argmax(_score(v, kind)))
+        out[key] = (float(v[k]), float(cols["t"][k]), k)
+    return out
+
+
+def refine_peaks(model, result, cols, peaks, samples: int = PEAK_SAMPLES) -> dict:
+    """The extrema of ``peaks`` (from :func:`_peaks`) searched between the points around
+    each, on the integrator's continuous extension (``result.at``).
+
+    A load that peaks between output times (a leg straightening into a joint limit: the
+    toe force rose from 100 to 1190 N in 4 ms, peaking 80 us before the ankle limit's
+    impact) is otherwise reported as its largest sample (1179 N at the event with a 2 ms
+    grid; 375 N on the grid alone).  Around each point found, the interval to its
+    neighbours in the same stretch between events (an event's own points close it) is
+    sampled at ``samples`` times, then again around the best of those: the time is found
+    to 1/(samples^2 / 2) of the output step (16: ~16 us at 2 ms), the value is the one
+    at that time, and the result is never below the largest sample.  One evaluation of the
+    outputs at all the windows' times per level."""
+    t = cols["t"]
+    seg = result.segment
+    n = t.size
+    windows = {}
+    for key, (_, _, k) in peaks.items():
+        a = t[k - 1] if k > 0 and seg[k - 1] == seg[k] else t[k]
+        b = t[k + 1] if k + 1 < n and seg[k + 1] == seg[k] else t[k]
+        windows[key] = (float(a), float(b))
+    best = {key: (_score(np.array([v]), PEAKS[key][1])[0], v, tk) for key, (v, tk, _)
+            in peaks.items()}
+    frac = np.arange(1, samples + 1) / samples
+    for _ in range(2):
+        grids = {key: a + (b - a) * frac for key, (a, b) in windows.items() if b > a}
+        if not grids:
+            break
+        times = np.unique(np.concatenate(list(grids.values())))
+        sub = result.at(times)
+        sc = _columns(model, sub, peaks_only=True)
+        for key, grid in grids.items():
+            column, kind = PEAKS[key]
+            idx = np.searchsorted(times, grid)
+            score = _score(sc[column][idx], kind)
+            i = int(np.argmax(score))
+            if score[i] > best[key][0]:
+                best[key] = (float(score[i]), float(sc[column][idx[i]]), float(grid[i]))
+            a, b = windows[key]
+            step = (b - a) / samples
+            windows[key] = (max(a, float(grid[i]) - step), min(b, float(grid[i]) + step))
+    return {key: (v, tk, peaks[key][2]) for key, (_, v, tk) in best.items()}
+
+
+def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
+    """The series' columns; ``peaks_only``: only those :data:`PEAKS` reads (and what they
+    need), for the refinement's samples."""
     p = model.params
     comp = result.compiled
     t = result.t
     cols: dict[str, np.ndarray] = {"t": t}
+    if result.at_event is not None:
+        cols["at_event"] = result.at_event  # the two points at each event's time
+    ib = comp.coordinate_names.index("body.theta")
+    body_angle = _angle(result, "body")  # varphi_c (Eq. 2, corrected)
+    omega = result.qd[:, ib]
+    loads: dict[str, np.ndarray] = {}
+    _joint_loads(model, result, loads)
+    drive = result.driver_columns("chain")
+    loads["chain_force"] = drive["force_tangential"]
+    loads["drive_power"] = drive["power"]
+    if peaks_only:
+        return {**cols, "body_angle": body_angle, "body_angular_velocity": omega, **loads}
     # body and points
     centre = result.point("body", "centre")
     cols["body_centre_x"], cols["body_centre_y"] = centre[:, 0], centre[:, 1]
@@ -56,9 +154,8 @@ def series_and_summary(model, result):
         cols[f"{name}_x"], cols[f"{name}_y"] = xy[:, 0], xy[:, 1]
     theta_w = _angle(result, "trolley")
     cols["pallet_angle"] = theta_w
-    cols["body_angle"] = _angle(result, "body")  # varphi_c (Eq. 2, corrected)
-    ib = comp.coordinate_names.index("body.theta")
-    cols["body_angular_velocity"] = result.qd[:, ib]
+    cols["body_angle"] = body_angle
+    cols["body_angular_velocity"] = omega
     cols["body_angular_acceleration"] = result.qdd[:, ib]
     # pallet stroke h: along the trolley normal, from the nominal spring length
     axis = result.point("trolley", "axis")
@@ -89,7 +186,20 @@ def series_and_summary(model, result):
                       np.where(act["contact"] & act["orientation"], 2,
                                np.where(act["contact"], 4, 3)))
     cols["region"] = region
-    # joint loads
+    cols.update(loads)
+    toe = np.column_stack([cols["toe_x"], cols["toe_y"]])
+    hip = np.column_stack([cols["hip_x"], cols["hip_y"]])
+    cols["leg_stretch"] = np.linalg.norm(hip - toe, axis=1) / (p["l1"] + p["l2"] + p["l3"])
+    cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
+    cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
+    cols["energy_error"] = result.energy_balance_columns()["error"]
+    return cols
+
+
+def _joint_loads(model, result, cols) -> None:
+    """Per joint: the force in ground axes, along and across the limb, its magnitude, and
+    the torque on the distal segment, into ``cols``."""
+    comp = result.compiled
     forces = {nm: k for k, nm in enumerate(comp.force_names)}
     for j in JOINTS:
         reac = result.reaction_columns(j)
@@ -123,16 +233,6 @@ def series_and_summary(model, result):
                 sigma = comp.model.con_float[c, 1]
                 torque = torque + sigma * result.multiplier(name)[:, 0]
         cols[f"{j}_torque"] = torque
-    drive = result.driver_columns("chain")
-    cols["chain_force"] = drive["force_tangential"]
-    cols["drive_power"] = drive["power"]
-    toe = np.column_stack([cols["toe_x"], cols["toe_y"]])
-    hip = np.column_stack([cols["hip_x"], cols["hip_y"]])
-    cols["leg_stretch"] = np.linalg.norm(hip - toe, axis=1) / (p["l1"] + p["l2"] + p["l3"])
-    cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
-    cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
-    cols["energy_error"] = result.energy_balance_columns()["error"]
-    return cols, _summary(model, result, cols)
 
 
 def _first_event(result, element, kind):
@@ -142,8 +242,9 @@ def _first_event(result, element, kind):
     return None
 
 
-def _summary(model, result, s) -> dict:
-    """The summary from the series' columns ``s`` (a dict of arrays)."""
+def _summary(model, result, s, peaks) -> dict:
+    """The summary from the series' columns ``s`` (a dict of arrays) and the extrema
+    ``peaks`` (:func:`_peaks`, refined or not)."""
     t = s["t"]
     region = np.asarray(s["region"])
     changes = np.flatnonzero(region[1:] != region[:-1]) + 1  # the region sequence, in order
@@ -171,7 +272,7 @@ def _summary(model, result, s) -> dict:
     sing_t, sing_joint = None, None
     if hit.size:
         k = int(hit[0])
-        if k > 0:  # interpolate the crossing between output points
+        if k > 0 and rho[k] > rho[k - 1]:  # interpolate the crossing between the points
             r0, r1 = rho[k - 1], rho[k]
             sing_t = float(t[k - 1] + (STRETCH_THRESHOLD - r0) / (r1 - r0) * (t[k] - t[k - 1]))
         else:
@@ -180,17 +281,15 @@ def _summary(model, result, s) -> dict:
         sing_joint = min(dev, key=dev.get)
     omega_all = s["body_angular_velocity"]
     jump_k = int(np.argmax(np.diff(omega_all))) if omega_all.size > 1 else 0
-    peaks = {}
+    joints = {}
     for j in JOINTS:
-        f = s[f"{j}_force"]
-        tq = s[f"{j}_torque"]
-        kf, kt = int(np.argmax(f)), int(np.argmax(np.abs(tq)))
-        peaks[j] = {"force_peak": float(f[kf]), "force_peak_time": float(t[kf]),
-                    "tension_peak": float(s[f"{j}_tension"].max()),
-                    "torque_peak": float(tq[kt]), "torque_peak_time": float(t[kt])}
-    omega = s["body_angular_velocity"]
+        force, force_t, _ = peaks[(j, "force")]
+        torque, torque_t, _ = peaks[(j, "torque")]
+        joints[j] = {"force_peak": force, "force_peak_time": force_t,
+                     "tension_peak": peaks[(j, "tension")][0],
+                     "torque_peak": torque, "torque_peak_time": torque_t}
     angle = s["body_angle"]
-    kmin = int(np.argmin(angle))
+    angle_min, angle_min_t, _ = peaks["body_angle"]
     summary = {
         "status": result.status,
         "message": result.message,
@@ -206,14 +305,14 @@ def _summary(model, result, s) -> dict:
         "max_leg_stretch": float(rho.max()),
         "angular_velocity_jump_time": float(t[jump_k + 1]) if t.size > 1 else None,
         "limit_events": limit_events,
-        "joints": peaks,
-        "body_angle_min_deg": float(math.degrees(angle[kmin])),
-        "body_angle_min_time": float(t[kmin]),
+        "joints": joints,
+        "body_angle_min_deg": math.degrees(angle_min),
+        "body_angle_min_time": angle_min_t,
         "final_body_angle_deg": float(math.degrees(angle[-1])),
         "final_orientation_error_deg": float(math.degrees(angle[-1]) + 90.0),
-        "peak_body_angular_velocity": float(omega[np.argmax(np.abs(omega))]),
-        "peak_chain_force": float(np.abs(s["chain_force"]).max()),
-        "peak_drive_power": float(np.abs(s["drive_power"]).max()),
+        "peak_body_angular_velocity": peaks["body_angular_velocity"][0],
+        "peak_chain_force": abs(peaks["chain_force"][0]),
+        "peak_drive_power": abs(peaks["drive_power"][0]),
         "max_residual_position": float(s["residual_position"].max()),
         "max_residual_velocity": float(s["residual_velocity"].max()),
         "max_drift_before_projection": result.counters["max_drift_position"],

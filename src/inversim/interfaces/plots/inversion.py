@@ -965,15 +965,21 @@ def _log_positive(y: np.ndarray) -> np.ndarray:
     return np.where(y > 0, y, np.nan)
 
 
-def _annotate_peak(ax, t, y, unit, color, fmt="{:.3g}"):
+def _annotate_peak(ax, t, y, unit, color, fmt="{:.3g}", peak=None):
+    """Mark the largest |y|, or ``peak = (time, value)`` (the summary's, refined between
+    the output points: a load can peak between them)."""
     if y is None or not np.isfinite(y).any():
         return
-    k = int(np.nanargmax(np.abs(y)))
-    ax.plot([t[k]], [y[k]], marker="o", ms=4.5, color=color, zorder=6)
-    right = t[k] < t[0] + 0.7 * (t[-1] - t[0])
-    ax.annotate(f"peak {fmt.format(y[k])} {unit}\nat {t[k]:.3f} s", xy=(t[k], y[k]),
+    if peak is not None and peak[0] is not None and peak[1] is not None:
+        tk, yk = float(peak[0]), float(peak[1])
+    else:
+        k = int(np.nanargmax(np.abs(y)))
+        tk, yk = t[k], y[k]
+    ax.plot([tk], [yk], marker="o", ms=4.5, color=color, zorder=6)
+    right = tk < t[0] + 0.7 * (t[-1] - t[0])
+    ax.annotate(f"peak {fmt.format(yk)} {unit}\nat {tk:.4f} s", xy=(tk, yk),
                 xytext=(10 if right else -10, 0), textcoords="offset points",
-                ha="left" if right else "right", va="top" if y[k] >= 0 else "bottom",
+                ha="left" if right else "right", va="top" if yk >= 0 else "bottom",
                 fontsize=8, color=color, zorder=7,
                 bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="none", alpha=0.85))
 
@@ -1030,8 +1036,10 @@ def plot_joint_loads(run, *, path=None) -> Figure:
     t = _t(run)
     fig, axes = _figure(11.0, 9.6, 4, 2, sharex=True, bottom=1.25, top=0.85, left=1.0,
                         right=0.25, wspace=0.32)
+    peaks = _summary(run).get("joints", {})
     for i, j in enumerate(JOINTS):
         axf, axq = axes[i]
+        pk = peaks.get(j, {})
         for a in (axf, axq):
             _shade_regions(a, run, alpha=0.09)
             a.axhline(0.0, color=_GREY, lw=0.7)
@@ -1039,14 +1047,16 @@ def plot_joint_loads(run, *, path=None) -> Figure:
         if f is not None:
             axf.plot(t, f, color=_BLACK, lw=1.3)
             _annotate_peak(axf, t, f, "N", _BLACK, fmt="{:.0f}" if np.nanmax(f) >= 10
-                           else "{:.2g}")
+                           else "{:.2g}", peak=(pk.get("force_peak_time"),
+                                                pk.get("force_peak")))
         if ten is not None:
             axf.plot(t, ten, color=_VERMILLION, lw=1.1, ls="--")
         axf.set_ylabel(f"{JOINT_LABELS[j]}\nforce [N]")
         tq = _col(run, f"{j}_torque")
         if tq is not None:
             axq.plot(t, tq, color=_BLUE, lw=1.3)
-            _annotate_peak(axq, t, tq, "N·m", _BLUE, fmt="{:.2f}")
+            _annotate_peak(axq, t, tq, "N·m", _BLUE, fmt="{:.2f}",
+                           peak=(pk.get("torque_peak_time"), pk.get("torque_peak")))
         axq.set_ylabel(f"{JOINT_LABELS[j]}\ntorque [N·m]")
         for a in (axf, axq):
             _style(a)
