@@ -113,8 +113,12 @@ def test_peaks_do_not_depend_on_the_output_step(default_run):
         assert a["joints"][j]["force_peak"] >= default_run.series[f"{j}_force"].max()
     assert a["joints"]["toe"]["force_peak"] > 1000.0
     for k in ("peak_chain_force", "peak_drive_power", "peak_body_angular_velocity",
-              "body_angle_min_deg"):
+              "peak_body_angular_acceleration", "body_angle_min_deg"):
         assert abs(a[k] - b[k]) <= 2e-4 * abs(b[k]), (k, a[k], b[k])
+    # the sudden rise of the angular velocity: where its acceleration peaks, just after the
+    # legs stretch (the largest increase between points was 0.63 s on 2 ms, 0.695 s here)
+    assert abs(a["angular_velocity_jump_time"] - b["angular_velocity_jump_time"]) <= 2e-5
+    assert 0.0 < a["angular_velocity_jump_time"] - a["legs_stretched_time"] < 0.01
 
 
 def test_series_holds_both_sides_of_every_event(default_run):

@@ -59,6 +59,8 @@ PEAKS = {
     "chain_force": ("chain_force", "abs"),
     "drive_power": ("drive_power", "abs"),
     "body_angular_velocity": ("body_angular_velocity", "abs"),
+    # the sudden rise of the angular velocity when the legs stretch (the paper's Fig. 7)
+    "body_angular_acceleration": ("body_angular_acceleration", "max"),
     "body_angle": ("body_angle", "min"),
 }
 
@@ -134,13 +136,15 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
     ib = comp.coordinate_names.index("body.theta")
     body_angle = _angle(result, "body")  # varphi_c (Eq. 2, corrected)
     omega = result.qd[:, ib]
+    alpha = result.qdd[:, ib]
     loads: dict[str, np.ndarray] = {}
     _joint_loads(model, result, loads)
     drive = result.driver_columns("chain")
     loads["chain_force"] = drive["force_tangential"]
     loads["drive_power"] = drive["power"]
     if peaks_only:
-        return {**cols, "body_angle": body_angle, "body_angular_velocity": omega, **loads}
+        return {**cols, "body_angle": body_angle, "body_angular_velocity": omega,
+                "body_angular_acceleration": alpha, **loads}
     # body and points
     centre = result.point("body", "centre")
     cols["body_centre_x"], cols["body_centre_y"] = centre[:, 0], centre[:, 1]
@@ -156,7 +160,7 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
     cols["pallet_angle"] = theta_w
     cols["body_angle"] = body_angle
     cols["body_angular_velocity"] = omega
-    cols["body_angular_acceleration"] = result.qdd[:, ib]
+    cols["body_angular_acceleration"] = alpha
     # pallet stroke h: along the trolley normal, from the nominal spring length
     axis = result.point("trolley", "axis")
     surface = result.point("pallet", "surface")
@@ -279,8 +283,6 @@ def _summary(model, result, s, peaks) -> dict:
             sing_t = float(t[k])
         dev = {j: abs(math.pi - float(s[f"{j}_angle"][k])) for j in ("ankle", "knee")}
         sing_joint = min(dev, key=dev.get)
-    omega_all = s["body_angular_velocity"]
-    jump_k = int(np.argmax(np.diff(omega_all))) if omega_all.size > 1 else 0
     joints = {}
     for j in JOINTS:
         force, force_t, _ = peaks[(j, "force")]
@@ -303,7 +305,11 @@ def _summary(model, result, s, peaks) -> dict:
         "legs_stretched_time": sing_t,
         "legs_stretched_joint": sing_joint,
         "max_leg_stretch": float(rho.max()),
-        "angular_velocity_jump_time": float(t[jump_k + 1]) if t.size > 1 else None,
+        # the sudden rise: where the angular acceleration peaks (the largest increase
+        # between two output points depended on the grid: 0.63 s at 2 ms, and at 0.1 ms
+        # the impact at the ankle limit, 0.695 s)
+        "angular_velocity_jump_time": peaks["body_angular_acceleration"][1],
+        "peak_body_angular_acceleration": peaks["body_angular_acceleration"][0],
         "limit_events": limit_events,
         "joints": joints,
         "body_angle_min_deg": math.degrees(angle_min),
