@@ -62,6 +62,7 @@ PEAKS = {
     # the sudden rise of the angular velocity when the legs stretch (the paper's Fig. 7)
     "body_angular_acceleration": ("body_angular_acceleration", "max"),
     "body_angle": ("body_angle", "min"),
+    "leg_stretch": ("leg_stretch", "max"),
 }
 
 
@@ -144,7 +145,8 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
     loads["drive_power"] = drive["power"]
     if peaks_only:
         return {**cols, "body_angle": body_angle, "body_angular_velocity": omega,
-                "body_angular_acceleration": alpha, **loads}
+                "body_angular_acceleration": alpha, "leg_stretch": _leg_stretch(result, p),
+                **loads}
     # body and points
     centre = result.point("body", "centre")
     cols["body_centre_x"], cols["body_centre_y"] = centre[:, 0], centre[:, 1]
@@ -191,13 +193,18 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
                                np.where(act["contact"], 4, 3)))
     cols["region"] = region
     cols.update(loads)
-    toe = np.column_stack([cols["toe_x"], cols["toe_y"]])
-    hip = np.column_stack([cols["hip_x"], cols["hip_y"]])
-    cols["leg_stretch"] = np.linalg.norm(hip - toe, axis=1) / (p["l1"] + p["l2"] + p["l3"])
+    cols["leg_stretch"] = _leg_stretch(result, p)
     cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
     cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
     cols["energy_error"] = result.energy_balance_columns()["error"]
     return cols
+
+
+def _leg_stretch(result, p) -> np.ndarray:
+    """Toe-to-hip distance over the leg's length l1 + l2 + l3 (1: stretched straight)."""
+    toe = result.point("foot", "toe")
+    hip = result.point("body", "hip")
+    return np.hypot(*(hip - toe).T) / (p["l1"] + p["l2"] + p["l3"])
 
 
 def _joint_loads(model, result, cols) -> None:
@@ -304,7 +311,7 @@ def _summary(model, result, s, peaks) -> dict:
         "recontact_time": recontact,
         "legs_stretched_time": sing_t,
         "legs_stretched_joint": sing_joint,
-        "max_leg_stretch": float(rho.max()),
+        "max_leg_stretch": peaks["leg_stretch"][0],
         # the sudden rise: where the angular acceleration peaks (the largest increase
         # between two output points depended on the grid: 0.63 s at 2 ms, and at 0.1 ms
         # the impact at the ankle limit, 0.695 s)
