@@ -51,3 +51,25 @@ def test_impossible_design_is_recorded_and_the_rest_complete(evaluator):
     assert "link_length d1 = 20 mm cannot reach" in table["error"].iloc[1]
     assert math.isfinite(table["lift_off_time"].iloc[2])
     assert np.isnan(table["lift_off_time"].iloc[1])
+
+
+def test_peak_force_sensitivity_does_not_depend_on_the_output_step():
+    # The peak joint forces come just before the ankle reaches its limit (0.695 s), between
+    # output points. Taken on the output grid, their central differences were the grid's
+    # noise: S(toe force, chain speed) +12.4 on 2 ms, S(toe force, e_x) +6.1 (flagged), with
+    # the peak's true sensitivities +1.8 and -1.3. Refined peaks give one derivative on any
+    # grid, smooth under step halving.
+    coarse = InversionEvaluator()
+    fine = InversionEvaluator({"output_step": "0.25 ms"})
+    rows = {}
+    for name, ev in (("coarse", coarse), ("fine", fine)):
+        frame = local_sensitivity(ev, ["chain_speed", "track_semi_axis_x"],
+                                  metrics=["toe_force_peak"], rel_step=1e-2)
+        rows[name] = {r["parameter"]: r for _, r in frame.iterrows()}
+    for p in ("chain_speed", "track_semi_axis_x"):
+        a, b = rows["coarse"][p], rows["fine"][p]
+        assert not a["discontinuous"] and not b["discontinuous"], p
+        assert a["sensitivity"] == pytest.approx(b["sensitivity"], rel=2e-2), p
+        assert a["sensitivity_error"] < 0.05 * abs(a["sensitivity"]), p
+    assert 1.0 < rows["coarse"]["chain_speed"]["sensitivity"] < 3.0
+    assert rows["coarse"]["track_semi_axis_x"]["sensitivity"] < 0.0
