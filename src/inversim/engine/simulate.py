@@ -629,12 +629,17 @@ def evaluate_at(result: Result, times) -> Result:
         raise SimulationError("times must be non-decreasing")
     compiled = result.compiled
     ys, k = d.states(ts)
-    # every point is a segment of its own: its step's mode, with the constraints' state
-    # (warm starts) of that step
+    # consecutive points in one mode and in the same or neighbouring steps are evaluated as
+    # one segment, in the mode of their steps, from the constraints' state (warm starts)
+    # of the first one's step; a jump to a distant step starts a new one, so that every
+    # warm start stays close to its point
     segments = []
+    previous = -10
     for i, step in enumerate(k.tolist()):
-        active, _, slip_sign, frc_state = d.modes[d.segment[step]]
-        segments.append((i, active, d.con_state[step], slip_sign, frc_state))
+        if step - previous > 1 or d.segment[step] != d.segment[previous]:
+            active, _, slip_sign, frc_state = d.modes[d.segment[step]]
+            segments.append((i, active, d.con_state[step], slip_sign, frc_state))
+        previous = step
     # an impact's loss counts after its time (a time at an event is before it, see at())
     losses = [[t, e, int(np.searchsorted(ts, t, side="right")), w]
               for t, e, _, w in d.impact_losses]
