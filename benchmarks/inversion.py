@@ -5,10 +5,13 @@
 Reports, on one core, the median wall time of
 
 * ``simulate``: the engine run of a prepared (built, compiled, assembled) default model,
-  with the model's integrator and tolerances and its 2 ms output grid evaluated -- the
-  number to hold against the 10 ms target (garbage collected before, collector off during
-  each timed call); ``simulate_gc_enabled`` the same without the collection before each
-  call and with the collector on (pytest-benchmark's convention);
+  as the model runs it: its integrator and tolerances, its 2 ms output grid and the states
+  on both sides of each event evaluated, its steps kept (``event_points``,
+  ``dense_output``) -- the number to hold against the 10 ms target (garbage collected
+  before, collector off during each timed call); ``simulate_gc_enabled`` the same without
+  the collection before each call and with the collector on (pytest-benchmark's
+  convention); ``simulate_grid_only`` the grid alone, neither option (the configuration
+  measured before 2026-12-22);
 * ``run_inversion``: everything from parameters to the time series and summary (building,
   compiling to arrays, assembly, leg preload, simulation, tables);
 * the whole ``inversim run`` command (a fresh process: import, run, writing the tables and
@@ -44,13 +47,15 @@ def main() -> int:
     model, compiled, q, qd, _ = prepare(params)
     t_eval = np.arange(0.0, params["duration"] + 1e-9, params["output_step"])
 
-    def engine_only():
+    def engine_only(options=True):
         return simulate(compiled, params["duration"], t_eval=t_eval,
                         method=params["integrator"], rtol=params["rtol"],
-                        atol=params["atol"], q0=q, qd0=qd, assemble=False)
+                        atol=params["atol"], q0=q, qd0=qd, assemble=False,
+                        event_points=options, dense_output=options)
 
     result = engine_only()
     sim = _common.repeat(engine_only, args.repeats)
+    sim_grid = _common.repeat(lambda: engine_only(False), args.repeats)
     # the same with the collector left on and no collection before each call (the convention
     # of pytest-benchmark): the first run after a full collection starts with cold caches
     sim_gc_on = _common.repeat(engine_only, args.repeats, disable_gc=False)
@@ -66,6 +71,7 @@ def main() -> int:
         "status": result.status,
         "simulate_s": sim,
         "simulate_gc_enabled_s": sim_gc_on,
+        "simulate_grid_only_s": sim_grid,
         "run_inversion_s": whole,
         "inversim_run_command_s": command,
         "targets": {"simulate_s": 0.010,
@@ -77,6 +83,7 @@ def main() -> int:
         print(_common.table([
             ["simulate (engine, 2 ms outputs)", _common.fmt_seconds(sim["median_s"])],
             ["simulate, collector left on", _common.fmt_seconds(sim_gc_on["median_s"])],
+            ["simulate, output grid only", _common.fmt_seconds(sim_grid["median_s"])],
             ["run_inversion (whole model run)", _common.fmt_seconds(whole["median_s"])],
             ["inversim run (process, figures)", _common.fmt_seconds(command["median_s"])],
             ["rhs evaluations", result.counters["rhs_evaluations"]],
