@@ -121,7 +121,8 @@ def refine_peaks(model, result, cols, peaks, samples: int = PEAK_SAMPLES) -> dic
                 best[key] = (float(score[i]), float(sc[column][idx[i]]), float(grid[i]))
             a, b = windows[key]
             step = (b - a) / samples
-            windows[key] = (max(a, float(grid[i]) - step), min(b, float(grid[i]) + step))
+            centre = best[key][2]  # the best so far (a sample of the series, if none beat it)
+            windows[key] = (max(a, centre - step), min(b, centre + step))
     return {key: (v, tk, peaks[key][2]) for key, (_, v, tk) in best.items()}
 
 
