@@ -185,7 +185,7 @@ class Result:
         >>> ball = s.add_body("ball", mass=1.0, inertia=1e-3, position=(0.0, 0.0))
         >>> r = simulate(s, 0.5, t_eval=[0.0, 0.5], dense_output=True)
         >>> round(float(r.at([0.25]).coordinate("ball.y")[0]), 6)   # -g t^2 / 2
-        -0.306281
+        -0.306563
         """
         from .simulate import evaluate_at
 
