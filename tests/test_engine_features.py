@@ -460,6 +460,11 @@ def test_event_points_hold_both_sides_of_an_impact():
     loss = 0.5 * mass * (G * t1) ** 2 * (1 - e**2)
     assert eb["impact_loss"].iloc[k[0]] == 0.0 and abs(eb["impact_loss"].iloc[k[1]] - loss) < 1e-9
     assert np.abs(eb["error"]).max() < 1e-9
+    # every step output (no t_eval): the event's two points are there and marked as well
+    steps = simulate(s, 0.4, rtol=1e-12, atol=1e-14)
+    k = np.flatnonzero(steps.at_event)
+    assert k.size == 2 and np.all(np.abs(steps.t[k] - t1) < 1e-9)
+    assert steps.qd[k[0], 1] < 0.0 < steps.qd[k[1], 1]
 
 
 def test_result_at_evaluates_between_outputs_against_the_analytic_normal_force():
