@@ -111,6 +111,12 @@ def test_slider_crank_driven_into_its_dead_centre_fails_naming_the_linkage():
     assert "near-singular" in result.message
     for name in ("crank_pin", "wrist_pin", "guide"):
         assert name in result.message
+    # a failed run keeps the steps it took: it can be evaluated up to where it stopped
+    kept = simulate(slider_crank_system(r, l, omega), 0.2, t_eval=np.linspace(0, 0.2, 41),
+                    rtol=1e-10, atol=1e-12, dense_output=True, event_points=True)
+    assert kept.status == "failed" and kept.t[-1] <= t_stop
+    again = kept.at(kept.t)
+    np.testing.assert_allclose(again.q, kept.q, rtol=0, atol=1e-12)
 
 
 def test_double_pendulum_matches_sympy_minimal_coordinates():

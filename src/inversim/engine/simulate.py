@@ -621,10 +621,13 @@ def evaluate_at(result: Result, times) -> Result:
     ts = np.asarray(times, dtype=float).ravel()
     if d.t.size == 0:
         raise SimulationError("this result has no accepted step to evaluate")
-    t_first, t_last = float(d.t[0]), float(d.t[-1] + d.h[-1])
+    # the run ends at its last output: after an event (or before a time stop) its state
+    # was carried a step of <= 1 us further on first order, where the last step's end stands
+    t_first = float(d.t[0])
+    t_last = max(float(d.t[-1] + d.h[-1]), float(result.t[-1]) if result.t.size else -math.inf)
     if ts.size and not (ts.min() >= t_first - 1e-12 and ts.max() <= t_last + 1e-12):
-        raise SimulationError(f"times span [{ts.min()}, {ts.max()}] s, outside the run's "
-                              f"steps [{t_first}, {t_last}] s")
+        raise SimulationError(f"times span [{ts.min()}, {ts.max()}] s, outside the run "
+                              f"[{t_first}, {t_last}] s")
     if np.any(np.diff(ts) < 0):
         raise SimulationError("times must be non-decreasing")
     compiled = result.compiled

@@ -45,7 +45,7 @@ def series_and_summary(model, result):
     (:func:`refine_peaks`) where the result kept its steps."""
     cols = _columns(model, result)
     peaks = _peaks(cols)
-    if result.dense is not None:
+    if result.dense is not None and result.dense.t.size:  # (a run failing at once has none)
         peaks = refine_peaks(model, result, cols, peaks)
     return cols, _summary(model, result, cols, peaks)
 
