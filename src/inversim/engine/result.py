@@ -65,7 +65,9 @@ class DenseOutput:
 
     def states(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The integrator's states at ``times`` on its continuous extension, and the step
-        each time lies in (``t < time <= t + h``; the first step for its own start)."""
+        each time lies in (``t < time <= t + h``; the first step for its own start).
+        The formulas of the stepping loop's ``integrate.dense``, vectorized over the times
+        (a kernel called per point from Python would cost a dispatch each)."""
         k = np.clip(np.searchsorted(self.t, times, side="left") - 1, 0, self.t.size - 1)
         h = self.h[k]
         theta = np.clip((times - self.t[k]) / h, 0.0, 1.0)

@@ -637,9 +637,9 @@ def evaluate_at(result: Result, times) -> Result:
     # of the first one's step; a jump to a distant step starts a new one, so that every
     # warm start stays close to its point
     segments = []
-    previous = -10
+    previous = 0
     for i, step in enumerate(k.tolist()):
-        if step - previous > 1 or d.segment[step] != d.segment[previous]:
+        if i == 0 or step - previous > 1 or d.segment[step] != d.segment[previous]:
             active, _, slip_sign, frc_state = d.modes[d.segment[step]]
             segments.append((i, active, d.con_state[step], slip_sign, frc_state))
         previous = step

@@ -93,7 +93,8 @@ def refine_peaks(model, result, cols, peaks, samples: int = PEAK_SAMPLES) -> dic
     sampled at ``samples`` times, then again around the best of those: the time is found
     to 1/(samples^2 / 2) of the output step (16: ~16 us at 2 ms), the value is the one
     at that time, and the result is never below the largest sample.  One evaluation of the
-    outputs at all the windows' times per level."""
+    outputs at all the windows' times per level.  Returns ``peaks``' shape, key ->
+    (value, time, index of the largest sample it started from)."""
     t = cols["t"]
     seg = result.segment
     n = t.size
@@ -145,9 +146,9 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
     loads["chain_force"] = drive["force_tangential"]
     loads["drive_power"] = drive["power"]
     if peaks_only:
+        stretch = _leg_stretch(result.point("foot", "toe"), result.point("body", "hip"), p)
         return {**cols, "body_angle": body_angle, "body_angular_velocity": omega,
-                "body_angular_acceleration": alpha, "leg_stretch": _leg_stretch(result, p),
-                **loads}
+                "body_angular_acceleration": alpha, "leg_stretch": stretch, **loads}
     # body and points
     centre = result.point("body", "centre")
     cols["body_centre_x"], cols["body_centre_y"] = centre[:, 0], centre[:, 1]
@@ -194,17 +195,17 @@ def _columns(model, result, peaks_only: bool = False) -> dict[str, np.ndarray]:
                                np.where(act["contact"], 4, 3)))
     cols["region"] = region
     cols.update(loads)
-    cols["leg_stretch"] = _leg_stretch(result, p)
+    cols["leg_stretch"] = _leg_stretch(np.column_stack([cols["toe_x"], cols["toe_y"]]),
+                                       np.column_stack([cols["hip_x"], cols["hip_y"]]), p)
     cols["residual_position"] = np.abs(result.residual_position).max(axis=1)
     cols["residual_velocity"] = np.abs(result.residual_velocity).max(axis=1)
     cols["energy_error"] = result.energy_balance_columns()["error"]
     return cols
 
 
-def _leg_stretch(result, p) -> np.ndarray:
-    """Toe-to-hip distance over the leg's length l1 + l2 + l3 (1: stretched straight)."""
-    toe = result.point("foot", "toe")
-    hip = result.point("body", "hip")
+def _leg_stretch(toe, hip, p) -> np.ndarray:
+    """Toe-to-hip distance (points as (n, 2) arrays) over the leg's length l1 + l2 + l3
+    (1: stretched straight)."""
     return np.hypot(*(hip - toe).T) / (p["l1"] + p["l2"] + p["l3"])
 
 
