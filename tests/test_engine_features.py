@@ -389,6 +389,42 @@ def test_switches_cost_few_rejected_steps():
     assert np.abs(xy - expected).max() < 1e-9
 
 
+@pytest.mark.parametrize("first_trial", [0.5 + 1.2e-16, 0.5 + 2.3e-16, 0.5 + 4.5e-16])
+def test_step_to_a_crossing_whose_guard_is_exactly_zero(first_trial):
+    """The root finder on the step's length, when a trial step lands exactly on the guard's
+    zero (as a nearest point that lands on a curve join does): the secant through a zero end
+    returns that end again, and the bracket used to close by bisection alone (40 trials,
+    240 right-hand sides here; 138 at the inverter's back-roller join).  Uniform motion
+    x = t: the step is exact, the crossing of x = 0.5 is at h = 0.5."""
+    from inversim.engine.integrate import N_EXTRA, _step_to_crossing, rhs
+    from inversim.engine.integrators import METHODS
+
+    s = System(gravity=(0.0, 0.0))
+    body = s.add_body("b", mass=1.0, inertia=1.0, position=(0.0, 0.0), velocity=(1.0, 0.0))
+    s.add_event("cross", body, "x", 0.5)
+    c = s.compile()
+    model, data, work = c.model, c.new_data(), c.borrow_work()
+    tab = METHODS["tsit5"]
+    y = np.concatenate([c.q0, c.qd0, np.zeros(N_EXTRA)])
+    f0 = np.zeros(y.size)
+    rhs(model, data, work, 0.0, y, f0)
+    stages = np.zeros((tab.c.size, y.size))
+    y_stage, y_new = np.zeros(y.size), np.zeros(y.size)
+    counters = np.zeros(5, dtype=np.int64)
+    out = np.zeros(4)
+    tol_t = 1e-12
+    # bracket [0, 1] s, guard x - 0.5 from -0.5 to 0.5; the first trial's end is x = 0.5
+    err = _step_to_crossing(model, data, work, tab.c, tab.a, tab.b, tab.e, 0, -1.0, 0.0, y,
+                            f0, first_trial, -0.5, 1.0, 0.5, stages, y_stage, y_new, counters,
+                            1e-6, 1e-8, 2 * c.n_coordinates, tol_t, True, True, out)
+    assert err <= 1.0
+    near, far = out[0], out[1]
+    assert far - tol_t <= near < far and abs(far - 0.5) <= 1e-15
+    assert y_new[0] < 0.5  # the step left in the stages ends before the crossing
+    assert out[2] < 0.0 <= out[3]
+    assert counters[2] <= 3 * 6  # at most three trial steps of six stages
+
+
 def test_result_tables_and_atomic_export(tmp_path):
     s, _ = pendulum(angle=-math.pi / 2 + 1.0)
     result = simulate(s, 0.5, t_eval=np.linspace(0, 0.5, 11))

@@ -231,13 +231,19 @@ def test_cli_bad_input_exit_code(capsys):
     assert "foot_length" in capsys.readouterr().out
 
 
-def test_joint_limits_hold_when_released_at_zero():
+@pytest.mark.parametrize("rtol,mu", [(1e-6, 0.5373741330318678), (1e-6, 0.53),
+                                     (8e-7, 0.5373741330318678), (1.25e-6, 0.5373741330318678),
+                                     (2e-6, 0.54)])
+def test_joint_limits_hold_when_released_at_zero(rtol, mu):
     """A limit released at the instant it closed (its multiplier pulls) must be caught again
     if its gap then closes: in this sampled design the hip limit once went 0.85 rad past its
-    stop unseen (the crossing at the step's start was taken for the event just handled)."""
+    stop unseen (the crossing at the step's start was taken for the event just handled).
+    Then it was caught one step late, the step that ignored the crossing at its start: in 14
+    of 21 neighbouring runs (rtol 0.8e-6 to 2e-6, mu 0.53 to 0.54) 1.3e-4 to 3e-4 rad past
+    the stop; the neighbours here are four of them."""
     run = run_inversion({"chain_speed": 0.6720031718062405, "e_x": 0.12346073087180963,
                          "body_mass": 2.730208562440435, "contact_model": "coulomb",
-                         "friction_coefficient": 0.5373741330318678})
+                         "friction_coefficient": mu, "rtol": rtol})
     assert run.status == "success", run.result.message
     comp, res = run.result.compiled, run.result
     names = comp.coordinate_names

@@ -37,6 +37,8 @@ N_EXTRA = 3  # work integrals appended to the state
 # then retried this much shorter (s), see _step_to_crossing.
 PEEK_WINDOW = 1e-6
 PEEK_MARGINS = (1e-8, 1e-7, 1e-6)
+# A gap (m or rad) this close to zero is still at zero: see ``creeping`` in integrate().
+GAP_AT_ZERO = 1e-10
 
 
 @kernel(inline=True)  # one call fewer per stage (see dynamics.assemble_rows_inline)
@@ -255,6 +257,7 @@ def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_fir
     last_eval = -1.0
     err_lo = 0.0
     side = 0
+    zero_seen = False
     for it in range(60):
         _stages(model, data, work, c_, a_, b_, t, y, f0, hk, K, y_stage, y_new, counters)
         gk = guard_single(model, data, work, g, t + hk, y_new)
@@ -304,6 +307,14 @@ def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_fir
                 break
             far_known = True  # try the far end itself once
             hk = h_hi
+            continue
+        if side == -1 and gk == 0.0 and not zero_seen:
+            # The guard is exactly zero here (a nearest point that lands on a curve join):
+            # the root is this length, and the secant through a zero end would return it
+            # again and again, leaving bisection to close the bracket (23 trials, 138 right-
+            # hand sides, at the inverter's back-roller join).  Try just before it.
+            zero_seen = True
+            hk = max(h_hi - 0.5 * tol_t, 0.5 * (h_lo + h_hi))
             continue
         hk = h_lo + (h_hi - h_lo) * fa / (fa - fb) if fa != fb else 0.5 * (h_lo + h_hi)
         if not (h_lo < hk < h_hi) or it % 8 == 7:
@@ -539,6 +550,7 @@ def integrate(
             ignored[g] = 0
         theta_event = 2.0
         theta_before = 2.0  # the event's bracket: its guard has not yet crossed here
+        creeping = False
         rows_ready = adaptive  # work holds the rows of the right-hand side at (t_new, y_new)
         if watch:
             # the last right-hand side was at (t_new, y_new): its multipliers serve the guards
@@ -550,6 +562,10 @@ def integrate(
                     rows_ready = False  # root finding evaluates other states
                     if g == skip_g:
                         ignored[g] = 1
+                        if (accurate and model.guard_kind[g] == GUARD_UNILATERAL
+                                and data.active[model.guard_index[g]] == 0
+                                and abs(g_new[g]) > GAP_AT_ZERO):
+                            creeping = True
                         continue
                     tl, tr = locate(model, data, work, g, model.guard_direction[g], t, h,
                                     y, y_new, f0, f1, K, p_, g_prev[g], g_new[g], ytmp)
@@ -560,6 +576,19 @@ def integrate(
                         theta_event = tr
                         theta_before = tl
                         event_g = g
+        if creeping:
+            # A gap released at zero whose crossing at the start was taken for the event
+            # just handled, and which has gone on past zero within this step: it closes
+            # again (a limit of a stretched leg released with a multiplier that pulls, its
+            # gap's own acceleration closing it).  The next step sees the crossing, as an
+            # event at its start: shorten this one until the gap is still at zero at its end,
+            # so that the limit closes again without going past it (one step of 1.7 ms took
+            # a hip limit 1.4e-4 rad past its stop).
+            creeping = False
+            h *= 0.25
+            counters[1] += 1
+            step_rejected = True
+            continue
         if not accurate and event_g < 0:
             h *= _shrink(err, safety, exponent)
             counters[1] += 1
