@@ -425,6 +425,35 @@ def test_step_to_a_crossing_whose_guard_is_exactly_zero(first_trial):
     assert counters[2] <= 3 * 6  # at most three trial steps of six stages
 
 
+@pytest.mark.parametrize("method", ["tsit5", "dopri5"])
+def test_a_crossing_with_no_switch_of_the_law_is_taken_from_the_extension(method):
+    """A particle sliding off the top of a frictionless circle lets go where its normal
+    force m g (3 cos(theta) - 2 cos(theta0)) reaches zero: cos(theta) = 2/3 cos(theta0),
+    independent of the integration.  A multiplier reaching zero changes nothing until its
+    event, so the step's continuous extension holds across the crossing and the state there
+    is the extension's, at a practical tolerance as accurate as the run (no step recomputed
+    for each trial length: one right-hand side for the event)."""
+    radius, theta0, mass = 0.5, 0.05, 0.2
+    s = System()
+    pos = radius * np.array([math.sin(theta0), math.cos(theta0)])
+    ball = s.add_body("ball", mass=mass, inertia=1e-6, position=tuple(pos))
+    arc = CircularArc((0.0, 0.0), radius, math.pi / 2 + 0.2, -math.pi)
+    s.add_point_on_curve("surface", ball, (0.0, 0.0), arc, unilateral=True)
+    r = simulate(s, 1.0, t_eval=np.linspace(0.0, 1.0, 101), method=method, rtol=1e-6,
+                 atol=1e-8, event_points=True)
+    assert r.status == "success", r.message
+    assert [ev.kind for ev in r.events] == ["released"]
+    before = np.nonzero(r.at_event)[0][0]
+    xy = r.point("ball", (0.0, 0.0))[before]
+    assert abs(xy[1] / radius - 2.0 / 3.0 * math.cos(theta0)) < 1e-7
+    assert abs(r.multiplier("surface")[before, 0]) < 1e-6 * mass * G
+    c = r.counters
+    # six new stages a step (both methods' seventh is the next step's first), the first
+    # right-hand side of each of the two stretches and one at the event (the step to the
+    # crossing recomputed for each trial length took ~20 more)
+    assert c["rhs_evaluations"] <= 6 * (c["steps"] + c["rejected_steps"]) + 4
+
+
 def test_result_tables_and_atomic_export(tmp_path):
     s, _ = pendulum(angle=-math.pi / 2 + 1.0)
     result = simulate(s, 0.5, t_eval=np.linspace(0, 0.5, 11))

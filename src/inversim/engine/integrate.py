@@ -175,10 +175,14 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
     fa, fb = g0, g1
     side = 0
     tol = (EVENT_TIME_TOLERANCE + 4e-16 * abs(t0)) / max(h, 1e-300)
+    zero = 0  # 1: the far end is an exact zero, try just before it (see _step_to_crossing)
     for _ in range(200):
         if b - a <= tol:
             break
-        if fb != fa:
+        if zero == 1:
+            m = max(b - 0.5 * tol, 0.5 * (a + b))
+            zero = 2
+        elif fb != fa:
             m = b - fb * (b - a) / (fb - fa)
         else:
             m = 0.5 * (a + b)
@@ -187,6 +191,8 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
         dense(y0, y1, f0, f1, K, p, h, m, ytmp)
         fm = guard_single(model, data, work, g, t0 + m * h, ytmp)
         if crossed(direction, fa, fm) or (fm == 0.0):
+            if fm == 0.0 and zero == 0:
+                zero = 1
             b, fb = m, fm
             if side == -1:
                 fa *= 0.5
@@ -595,71 +601,111 @@ def integrate(
             step_rejected = True
             continue
         if event_g >= 0:
-            # The state just before the crossing, from the step recomputed to end there, all
-            # of whose stages lie before it: where the guard marks a switch of the law, this
-            # step's stages beyond it spoil its continuous extension there, and the work
-            # integrals (outside the error norm) keep that error (a stage at c = 1 just past
-            # a join cost 1e-5 J of the inverter's energy balance at rtol 1e-7).  The step's
-            # length is found by root finding on the guard at its end, started from the
-            # crossing on this step's extension (exact for an accurate step, an estimate
-            # for a rejected one).
             pre = 1.0 if g_prev[event_g] > 0.0 else -1.0
-            dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
-            g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
-            tol_t = 10.0 * EVENT_TIME_TOLERANCE + 4e-16 * abs(t)
-            err_event = _step_to_crossing(
-                model, data, work, c_, a_, b_, e_, event_g, pre, t, y, f0, theta_before * h,
-                g_prev[event_g], theta_event * h, g_right, K, y_stage, y_new, counters,
-                rtol, atol, n_err, tol_t, adaptive, accurate, bracket)
-            h_event = bracket[0]
-            if bracket[1] >= 0.0 and err_event <= 1.0 and t + h_event <= ignore_before:
-                # Located at the start after all (a rejected step's extension put it later):
-                # if the guard is already past zero there, this is the event just handled
-                # seen again through round-off (a gap released at 0 that opens only slowly);
-                # take its value there as the one before the step, and retake the step.
-                g_start = guard_single(model, data, work, event_g, t, y)
-                if g_start * pre <= 0.0:
-                    skip_g = event_g
-                    if not accurate:
-                        h *= _shrink(err, safety, exponent)
-                        counters[1] += 1
-                        step_rejected = True
-                    continue
-            if adaptive and err_event > 1.0:
-                # the step to the crossing is itself too long for the tolerance
-                h = bracket[0] * _shrink(err_event, safety, exponent)
-                counters[1] += 1
-                step_rejected = True
-                continue
-            if bracket[1] < 0.0:
-                # the rejected step's crossing was not there: take the accurate step that
-                # showed it as an ordinary one
-                h = h_event
-                continue
-            t_at = t + h_event
-            if h_event > 0.0:
-                if fsal:
+            if accurate and adaptive and p_.shape[0] > 0 and \
+                    not _marks_a_switch(model.guard_kind[event_g]):
+                # No switch of the law at this crossing (a gap, a multiplier, a friction
+                # cone, a user event): the law changes only at the event, so this accurate
+                # step's continuous extension holds across it, and the state just before
+                # the crossing is the extension's at the near end of the crossing located
+                # on it (to EVENT_TIME_TOLERANCE).  One right-hand side there, instead of
+                # the step recomputed for each trial length (~3 trials of 6 stages each).
+                h_event = theta_before * h
+                t_at = t + h_event
+                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+                g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
+                if h_event > 0.0:
+                    while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
+                        theta = (t_eval[eval_pos] - t) / h
+                        dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
+                        _copy_row(out_y, eval_pos, ytmp)
+                        eval_pos += 1
+                    # the whole step is kept: its extension is the run up to t_at
+                    step_pos = _keep_step(steps, step_pos, data, t, h, y, y_new, f1, K)
+                    dense(y, y_new, f0, f1, K, p_, h, theta_before, ytmp)
                     for i in range(n):
-                        f1[i] = K[ns - 1, i]
-                else:
+                        y_new[i] = ytmp[i]
+                    # onto the constraints, the one whose multiplier reaches zero among
+                    # them: the extension is off them by its error (~1e-9 at rtol 1e-6),
+                    # and a released gap left that far shut would be closed again at once
+                    project(model, data, work, t_at, y_new[:nq], y_new[nq:2 * nq], proj_tol,
+                            proj_iter, True, False)
                     rhs(model, data, work, t_at, y_new, f1)
                     counters[2] += 1
-                if _other_crossing(model, data, work, event_g, t, h_event, y, y_new, f0, f1, K,
-                                   p_, g_prev, g_new, ytmp, ignore_before):
-                    # another guard crossed first (the rejected step's extension put them in
-                    # the wrong order): retake this shorter, accurate step and locate again
+                    bracket[2] = guard_single(model, data, work, event_g, t_at, y_new)
+                else:
+                    for i in range(n):
+                        y_new[i] = y[i]
+                        f1[i] = f0[i]
+                    bracket[2] = g_prev[event_g]
+                bracket[1] = theta_event * h
+                bracket[3] = g_right
+            else:
+                # A switch of the law, or a rejected step: the state just before the
+                # crossing, from the step recomputed to end there, all of whose stages lie
+                # before it: where the guard marks a switch of the law, this step's stages
+                # beyond it spoil its continuous extension there, and the work integrals
+                # (outside the error norm) keep that error (a stage at c = 1 just past a join
+                # cost 1e-5 J of the inverter's energy balance at rtol 1e-7).  The step's
+                # length is found by root finding on the guard at its end, started from the
+                # crossing on this step's extension (exact for an accurate step, an estimate
+                # for a rejected one).
+                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+                g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
+                tol_t = 10.0 * EVENT_TIME_TOLERANCE + 4e-16 * abs(t)
+                err_event = _step_to_crossing(
+                    model, data, work, c_, a_, b_, e_, event_g, pre, t, y, f0, theta_before * h,
+                    g_prev[event_g], theta_event * h, g_right, K, y_stage, y_new, counters,
+                    rtol, atol, n_err, tol_t, adaptive, accurate, bracket)
+                h_event = bracket[0]
+                if bracket[1] >= 0.0 and err_event <= 1.0 and t + h_event <= ignore_before:
+                    # Located at the start after all (a rejected step's extension put it later):
+                    # if the guard is already past zero there, this is the event just handled
+                    # seen again through round-off (a gap released at 0 that opens only slowly);
+                    # take its value there as the one before the step, and retake the step.
+                    g_start = guard_single(model, data, work, event_g, t, y)
+                    if g_start * pre <= 0.0:
+                        skip_g = event_g
+                        if not accurate:
+                            h *= _shrink(err, safety, exponent)
+                            counters[1] += 1
+                            step_rejected = True
+                        continue
+                if adaptive and err_event > 1.0:
+                    # the step to the crossing is itself too long for the tolerance
+                    h = bracket[0] * _shrink(err_event, safety, exponent)
+                    counters[1] += 1
+                    step_rejected = True
+                    continue
+                if bracket[1] < 0.0:
+                    # the rejected step's crossing was not there: take the accurate step that
+                    # showed it as an ordinary one
                     h = h_event
                     continue
-                step_pos = _keep_step(steps, step_pos, data, t, h_event, y, y_new, f1, K)
-                while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
-                    theta = (t_eval[eval_pos] - t) / h_event
-                    dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
-                    _copy_row(out_y, eval_pos, ytmp)
-                    eval_pos += 1
-            else:
-                for i in range(n):
-                    y_new[i] = y[i]
-                    f1[i] = f0[i]
+                t_at = t + h_event
+                if h_event > 0.0:
+                    if fsal:
+                        for i in range(n):
+                            f1[i] = K[ns - 1, i]
+                    else:
+                        rhs(model, data, work, t_at, y_new, f1)
+                        counters[2] += 1
+                    if _other_crossing(model, data, work, event_g, t, h_event, y, y_new, f0, f1, K,
+                                       p_, g_prev, g_new, ytmp, ignore_before):
+                        # another guard crossed first (the rejected step's extension put them in
+                        # the wrong order): retake this shorter, accurate step and locate again
+                        h = h_event
+                        continue
+                    step_pos = _keep_step(steps, step_pos, data, t, h_event, y, y_new, f1, K)
+                    while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
+                        theta = (t_eval[eval_pos] - t) / h_event
+                        dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
+                        _copy_row(out_y, eval_pos, ytmp)
+                        eval_pos += 1
+                else:
+                    for i in range(n):
+                        y_new[i] = y[i]
+                        f1[i] = f0[i]
             # Then step across the switch, to the crossing estimated between this state and
             # the far side, plus 10 ps (first order: the error is (that time)^2 times the
             # rate of f before the switch, and 10 ps times its jump after it), so that the

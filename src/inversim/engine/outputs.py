@@ -12,7 +12,9 @@ import math
 from .dynamics import (
     accelerations,
     add_transpose,
+    applied_forces,
     assemble_rows,
+    assemble_rows_inline,
     build_schur,
     factor,
     jac_times,
@@ -21,8 +23,12 @@ from .dynamics import (
     solve_schur,
 )
 from .jit import entry, kernel
-from .projection import project, residuals_of_rows
+from .projection import max_abs, project, residuals_of_rows
 from .types import Data
+
+# accelerations_near: the refinement's correction, relative to the multipliers, below which
+# the factor of the nearby state is taken as good (what remains is its square, <= 1e-14)
+NEAR_FACTOR_CORRECTION = 1e-7
 
 
 @entry
@@ -96,6 +102,60 @@ def _gram_inverse_trace(work, J, m):
     return trace
 
 
+@kernel
+def accelerations_near(model, data, work, t, q, qd, qdd):
+    """:func:`~inversim.engine.dynamics.accelerations` at a state just projected, whose
+    projection left in ``work.L`` the factor of ``S`` at a state within the residual it
+    removed (~1e-9): the multipliers from that factor and one step of iterative refinement
+    against this state's ``S`` (applied as ``Phi_q M^-1 Phi_q^T``, not formed), instead of
+    forming and factoring ``S`` again.  The factor's relative error ``E`` is of the order
+    of that distance times ``S``'s condition; one refinement leaves ``E^2``.  If the
+    correction is not below ``NEAR_FACTOR_CORRECTION`` of the multipliers (a near-singular
+    pose), or a Coulomb contact slides, the accelerations are computed as usual.
+    """
+    applied_forces(model, data, work, t, q, qd)
+    m = assemble_rows_inline(model, data, work, t, q, qd)
+    nq = q.shape[0]
+    inv = model.inv_mass
+    tmp = work.tmp_q
+    for k in range(nq):
+        tmp[k] = inv[k] * work.Q[k]
+        qdd[k] = tmp[k]
+    work.rank[0] = m
+    work.rank[1] = 0
+    if m == 0:
+        return 0
+    if slipping_contacts(model, data, work, m):
+        return accelerations(model, data, work, t, q, qd, qdd)
+    b = work.rhs
+    jac_times(work, m, tmp, b)
+    for i in range(m):
+        b[i] = work.gamma[i] - b[i]
+    lam = work.lam
+    solve_factored(work, m, b, lam)
+    # residual b - S lambda, S lambda = Phi_q (M^-1 Phi_q^T lambda)
+    v = work.scratch_qd
+    for k in range(nq):
+        v[k] = 0.0
+    add_transpose(work, work.jac, m, lam, inv, v)
+    r = work.tmp_rows
+    jac_times(work, m, v, r)
+    for i in range(m):
+        r[i] = b[i] - r[i]
+    d = work.tmp_rows2
+    solve_factored(work, m, r, d)
+    if max_abs(d, m) > NEAR_FACTOR_CORRECTION * max_abs(lam, m):
+        build_schur(model, work, m)
+        work.rank[1] = solve_schur(work, m, b, lam)
+        if work.rank[1] == 0:
+            work.rank[2] = 1
+    else:
+        for i in range(m):
+            lam[i] += d[i]
+    add_transpose(work, work.jac, m, lam, inv, qdd)
+    return m
+
+
 @entry
 def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, lam_out,
                      phit_out, gen_out, pos_res, vel_res, energy_out, drift_out):
@@ -117,10 +177,15 @@ def evaluate_outputs(model, data, work, ts, ys, do_project, proj_tol, qdd_out, l
         t = ts[p]
         q = ys[p, :nq]
         qd = ys[p, nq:2 * nq]
+        near = False
         if do_project:
             before, _, _, _, _ = project(model, data, work, t, q, qd, proj_tol, 8)
             drift_out[p] = before
-        m = accelerations(model, data, work, t, q, qd, qdd_out[p])
+            near = work.rank[2] == 2
+        if near:
+            m = accelerations_near(model, data, work, t, q, qd, qdd_out[p])
+        else:
+            m = accelerations(model, data, work, t, q, qd, qdd_out[p])
         residuals_of_rows(model, data, work, m, qd, pos_res[p], vel_res[p])
         # expand the compact multipliers into the full row numbering
         for i in range(lam_out.shape[1]):

@@ -35,7 +35,10 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True, rows_re
     one, serve the first iteration instead of being assembled and factored again.
 
     Returns ``(position_residual_before, position_residual_after, velocity_residual_before,
-    iterations, converged)``.
+    iterations, converged)``.  ``work.rank[2]`` is then 2 if ``work.L`` holds a full-rank
+    factor of ``S`` of the active rows at the state before the last Newton correction (or
+    after it): within the residual's size of the projected state, so that the accelerations
+    there may start from it (:func:`~inversim.engine.outputs.accelerations_near`).
     """
     nq = q.shape[0]
     neg_inv = work.scratch_q
@@ -91,7 +94,8 @@ def project(model, data, work, t, q, qd, tol, max_iter, velocities=True, rows_re
         work.rhs[i] += work.phit[i]
     vel_before = max_abs(work.rhs, m)
     sol = work.lam  # borrowed as scratch; the next right-hand side overwrites it
-    solve_schur(work, m, work.rhs, sol, factored)
+    if solve_schur(work, m, work.rhs, sol, factored) == 0:
+        work.rank[2] = 2  # work.L: a full-rank factor of these rows, at a state this close
     add_transpose(work, work.jac, m, sol, neg_inv, qd)
     return before, after, vel_before, it, converged
 
