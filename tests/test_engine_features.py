@@ -567,3 +567,15 @@ def test_result_at_evaluates_between_outputs_against_the_analytic_normal_force()
         r.at([1.5])
     with pytest.raises(SimulationError, match="dense_output=True"):
         simulate(s, 0.1, t_eval=[0.1]).at([0.05])
+    # a run stopped by a terminal event ends there, inside the step that found it (free
+    # fall to y = -0.1: t = sqrt(0.2 / g))
+    s = System()
+    ball = s.add_body("ball", mass=1.0, inertia=1.0, position=(0.0, 0.0))
+    s.add_event("floor", ball, "y", -0.1, terminal=True)
+    r = simulate(s, 1.0, t_eval=np.linspace(0.0, 1.0, 11), dense_output=True)
+    t_hit = math.sqrt(0.2 / G)
+    assert r.status == "terminated" and abs(r.events[-1].time - t_hit) < 1e-10  # + 10 ps
+    np.testing.assert_allclose(r.at([0.5 * t_hit]).coordinate("ball.y"), -G * t_hit**2 / 8,
+                               rtol=1e-12)
+    with pytest.raises(SimulationError, match="outside the run"):
+        r.at([t_hit + 0.01])

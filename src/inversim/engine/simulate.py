@@ -624,7 +624,13 @@ def evaluate_at(result: Result, times) -> Result:
     # the run ends at its last output: after an event (or before a time stop) its state
     # was carried a step of <= 1 us further on first order, where the last step's end stands
     t_first = float(d.t[0])
-    t_last = max(float(d.t[-1] + d.h[-1]), float(result.t[-1]) if result.t.size else -math.inf)
+    t_last = float(d.t[-1] + d.h[-1])
+    last_output = float(result.t[-1]) if result.t.size else -math.inf
+    if result.events and result.events[-1].time >= float(d.t[-1]):
+        # the last kept step holds the last event (a crossing taken from a step's extension
+        # keeps that whole step): the run went no further than the event
+        t_last = min(t_last, max(result.events[-1].time, last_output))
+    t_last = max(t_last, last_output)
     if ts.size and not (ts.min() >= t_first - 1e-12 and ts.max() <= t_last + 1e-12):
         raise SimulationError(f"times span [{ts.min()}, {ts.max()}] s, outside the run "
                               f"[{t_first}, {t_last}] s")
