@@ -168,6 +168,17 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
     return min(100 * h0, h1, t_span, max_step)
 
 
+@kernel(inline=True)
+def _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_, t, h, t_upto, ytmp):
+    """The output times up to ``t_upto`` on the step of length ``h`` from ``t``, on its
+    continuous extension, from ``eval_pos`` on; returns the next output's index."""
+    while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_upto:
+        dense(y, y_new, f0, f1, K, p_, h, (t_eval[eval_pos] - t) / h, ytmp)
+        _copy_row(out_y, eval_pos, ytmp)
+        eval_pos += 1
+    return eval_pos
+
+
 @kernel
 def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1, ytmp):
     """Illinois iteration for guard ``g`` on the step; returns ``(theta_left, theta_right)``."""
@@ -615,11 +626,8 @@ def integrate(
                 dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
                 g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
                 if h_event > 0.0:
-                    while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
-                        theta = (t_eval[eval_pos] - t) / h
-                        dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
-                        _copy_row(out_y, eval_pos, ytmp)
-                        eval_pos += 1
+                    eval_pos = _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_,
+                                             t, h, t_at, ytmp)
                     # the whole step is kept: its extension is the run up to t_at
                     step_pos = _keep_step(steps, step_pos, data, t, h, y, y_new, f1, K)
                     dense(y, y_new, f0, f1, K, p_, h, theta_before, ytmp)
@@ -697,11 +705,8 @@ def integrate(
                         h = h_event
                         continue
                     step_pos = _keep_step(steps, step_pos, data, t, h_event, y, y_new, f1, K)
-                    while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_at:
-                        theta = (t_eval[eval_pos] - t) / h_event
-                        dense(y, y_new, f0, f1, K, p_, h_event, theta, ytmp)
-                        _copy_row(out_y, eval_pos, ytmp)
-                        eval_pos += 1
+                    eval_pos = _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_,
+                                             t, h_event, t_at, ytmp)
                 else:
                     for i in range(n):
                         y_new[i] = y[i]
@@ -762,11 +767,8 @@ def integrate(
             h_next = h * max(factor, 0.2) if accurate else h
             return STATUS_EVENT, t_hit, h_next, event_g, eval_pos, rec_pos, step_pos
         # dense output on the user's grid
-        while eval_pos < t_eval.shape[0] and t_eval[eval_pos] <= t_new:
-            theta = (t_eval[eval_pos] - t) / h
-            dense(y, y_new, f0, f1, K, p_, h, theta, ytmp)
-            _copy_row(out_y, eval_pos, ytmp)
-            eval_pos += 1
+        eval_pos = _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_, t, h, t_new,
+                                 ytmp)
         step_pos = _keep_step(steps, step_pos, data, t, h, y, y_new, f1, K)
         # accept, then (adaptive: the fixed step's end is projected already) project onto
         # the constraints

@@ -12,11 +12,10 @@ import math
 from .dynamics import (
     accelerations,
     add_transpose,
-    applied_forces,
     assemble_rows,
-    assemble_rows_inline,
     build_schur,
     factor,
+    forces_and_rows,
     jac_times,
     slipping_contacts,
     solve_factored,
@@ -113,16 +112,10 @@ def accelerations_near(model, data, work, t, q, qd, qdd):
     correction is not below ``NEAR_FACTOR_CORRECTION`` of the multipliers (a near-singular
     pose), or a Coulomb contact slides, the accelerations are computed as usual.
     """
-    applied_forces(model, data, work, t, q, qd)
-    m = assemble_rows_inline(model, data, work, t, q, qd)
+    m = forces_and_rows(model, data, work, t, q, qd, qdd)
     nq = q.shape[0]
     inv = model.inv_mass
     tmp = work.tmp_q
-    for k in range(nq):
-        tmp[k] = inv[k] * work.Q[k]
-        qdd[k] = tmp[k]
-    work.rank[0] = m
-    work.rank[1] = 0
     if m == 0:
         return 0
     if slipping_contacts(model, data, work, m):
