@@ -169,17 +169,25 @@ def first_shut_gap(model, data, work, t, q, qd, start, threshold):
 
 
 @entry
-def project_and_probe(model, data, work, t, q, qd, tol, max_iter, threshold, qdd):
+def project_and_probe(model, data, work, t, q, qd, tol, max_iter, threshold, qdd, lam_c):
     """A restart's first look at a state, in one call from Python instead of three: project
     ``q`` and ``qd`` (as :func:`~inversim.engine.projection.project`), then the first shut
     gap (as :func:`first_shut_gap` from 0) and, if there is none, the accelerations into
-    ``qdd`` with the multipliers in ``work.lam``.  Returns ``(gap, m)``: the gap's constraint
-    or -1, and the accelerations' row count (0 if a gap was found)."""
+    ``qdd`` with the multipliers in ``work.lam``, and every constraint's multiplier (its
+    first row's; 0 for the inactive ones) in ``lam_c``.  Returns ``(gap, m)``: the gap's
+    constraint or -1, and the accelerations' row count (0 if a gap was found)."""
     project(model, data, work, t, q, qd, tol, max_iter, True)
     c = first_shut_gap(model, data, work, t, q, qd, 0, threshold)
     if c >= 0:
         return c, 0
-    return -1, accelerations(model, data, work, t, q, qd, qdd)
+    m = accelerations(model, data, work, t, q, qd, qdd)
+    for k in range(lam_c.shape[0]):
+        lam_c[k] = 0.0
+    for i in range(m):
+        k = work.row_con[i]
+        if i == 0 or work.row_con[i - 1] != k:
+            lam_c[k] = work.lam[i]
+    return -1, m
 
 
 @kernel

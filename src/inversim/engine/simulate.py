@@ -353,7 +353,7 @@ class _Driver:
         self.rank = 0  # rank deficiency of the active rows when settle() last looked
         self.nq = compiled.n_coordinates
         model = compiled.model
-        self.unilateral = np.nonzero(model.con_unilateral)[0]
+        self.unilateral_list = np.nonzero(model.con_unilateral)[0].tolist()
         self.with_friction = [int(c) for c in np.nonzero(model.con_friction_partner >= 0)[0]]
 
     def kinetic(self, y) -> float:
@@ -456,6 +456,7 @@ class _Driver:
         close gaps that are shut (with an impact if approaching)."""
         model, d, nq = self.model, self.data, self.nq
         qdd = np.empty(nq)
+        lam_c = np.empty(model.con_kind.shape[0])
         for _ in range(4 * max(1, model.con_kind.shape[0])):
             # project, then close the gaps found shut, in constraint order (each impact moves
             # the state the next gap is measured at); a follower only closes through its own
@@ -463,8 +464,9 @@ class _Driver:
             # past its gap).  Projection, the first gap and (none shut) the accelerations are
             # one call.
             c, m = project_and_probe(model, d, self.work, t, y[:nq], y[nq:2 * nq], self.tol,
-                                     20, -1e-9, qdd)
+                                     20, -1e-9, qdd, lam_c)
             changed = False
+            lam = lam_c
             if c >= 0:
                 while c >= 0:
                     self.close(int(c), t, y)
@@ -472,12 +474,17 @@ class _Driver:
                     c = first_shut_gap(model, d, self.work, t, y[:nq], y[nq:2 * nq], c + 1,
                                        -1e-9)
                 m = accelerations(model, d, self.work, t, y[:nq], y[nq:2 * nq], qdd)
+                lam = self.multipliers(m)
             self.rank = int(self.work.rank[1])
-            lam = self.multipliers(m)
-            held = self.unilateral[d.active[self.unilateral] == 1]
-            if held.size:
-                worst_c = int(held[np.argmin(lam[held])])  # the first of equal ones
-                if lam[worst_c] < -self.lam_tol:
+            # the held unilateral constraint pulling hardest, the first of equal ones (a loop
+            # over the few of them: cheaper than numpy's masks at every event)
+            worst_c, worst = -1, 0.0
+            active = d.active
+            for u in self.unilateral_list:
+                if active[u] == 1 and (worst_c < 0 or lam[u] < worst):
+                    worst_c, worst = u, float(lam[u])
+            if worst_c >= 0:
+                if worst < -self.lam_tol:
                     self.release(worst_c, t, "multiplier negative at start" if first else
                                  "multiplier negative after a mode change", float(lam[worst_c]))
                     changed = True
