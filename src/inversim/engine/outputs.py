@@ -12,10 +12,10 @@ import math
 from .dynamics import (
     accelerations,
     add_transpose,
+    applied_forces,
     assemble_rows,
     build_schur,
     factor,
-    forces_and_rows,
     jac_times,
     slipping_contacts,
     solve_factored,
@@ -112,10 +112,19 @@ def accelerations_near(model, data, work, t, q, qd, qdd):
     correction is not below ``NEAR_FACTOR_CORRECTION`` of the multipliers (a near-singular
     pose), or a Coulomb contact slides, the accelerations are computed as usual.
     """
-    m = forces_and_rows(model, data, work, t, q, qd, qdd)
+    # the rows through assemble_rows' compiled call, not inlined: a second inlined copy of
+    # every constraint kind (as forces_and_rows has) cost ~55 s of the first compile (84 -> 29 s
+    # for this module), the call ~0.1 us an output point
+    applied_forces(model, data, work, t, q, qd)
+    m = assemble_rows(model, data, work, t, q, qd)
     nq = q.shape[0]
     inv = model.inv_mass
     tmp = work.tmp_q
+    for k in range(nq):
+        tmp[k] = inv[k] * work.Q[k]
+        qdd[k] = tmp[k]
+    work.rank[0] = m
+    work.rank[1] = 0
     if m == 0:
         return 0
     if slipping_contacts(model, data, work, m):
