@@ -504,11 +504,14 @@ def solve_general(work, m, b, x):
     return solve_min_norm(work, m, rhs2, x)
 
 
-@kernel(inline=True)
-def forces_and_rows(model, data, work, t, q, qd, qdd):
-    """The first half of the accelerations: the applied forces, the active rows, and
-    ``qdd = work.tmp_q = M^-1 Q`` (the accelerations without the constraints); returns the
-    row count, also in ``work.rank[0]`` (``work.rank[1]``, the solve's rank deficiency, 0)."""
+@kernel
+def accelerations(model, data, work, t, q, qd, qdd):
+    """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
+
+    Also leaves the energies of the force elements in ``work.energy``, the active rows in
+    ``work``, the rank deficiency of the solve in ``work.rank[1]`` and, in ``work.rank[2]``,
+    1 if ``work.L`` is the factor of these rows (full rank, no sliding friction).
+    """
     applied_forces(model, data, work, t, q, qd)
     m = assemble_rows_inline(model, data, work, t, q, qd)
     inv = model.inv_mass
@@ -518,24 +521,10 @@ def forces_and_rows(model, data, work, t, q, qd, qdd):
         qdd[k] = tmp[k]
     work.rank[0] = m
     work.rank[1] = 0
-    return m
-
-
-@kernel
-def accelerations(model, data, work, t, q, qd, qdd):
-    """Accelerations ``qdd`` and multipliers ``work.lam[:m]`` at ``(t, q, qd)``; returns m.
-
-    Also leaves the energies of the force elements in ``work.energy``, the active rows in
-    ``work``, the rank deficiency of the solve in ``work.rank[1]`` and, in ``work.rank[2]``,
-    1 if ``work.L`` is the factor of these rows (full rank, no sliding friction).
-    """
-    m = forces_and_rows(model, data, work, t, q, qd, qdd)
     if m == 0:
         return 0
     if slipping_contacts(model, data, work, m):
         return _accelerations_with_friction(model, data, work, t, q, qd, qdd, m)
-    inv = model.inv_mass
-    tmp = work.tmp_q
     jac_times(work, m, tmp, work.rhs)
     for i in range(m):
         work.rhs[i] = work.gamma[i] - work.rhs[i]

@@ -169,6 +169,15 @@ def initial_step(model, data, work, t0, y0, f0, order, rtol, atol, max_step, t_s
 
 
 @kernel(inline=True)
+def _just_before(lo, hi, tol):
+    """The next trial after one that landed exactly on the guard's zero at ``hi``: the secant
+    through a zero end returns that end again and again, leaving bisection alone to close
+    the bracket (23 trials at the inverter's back-roller join, where a nearest point lands
+    exactly on the join); try just before it instead."""
+    return max(hi - 0.5 * tol, 0.5 * (lo + hi))
+
+
+@kernel(inline=True)
 def _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_, t, h, t_upto, ytmp):
     """The output times up to ``t_upto`` on the step of length ``h`` from ``t``, on its
     continuous extension, from ``eval_pos`` on; returns the next output's index."""
@@ -186,12 +195,12 @@ def locate(model, data, work, g, direction, t0, h, y0, y1, f0, f1, K, p, g0, g1,
     fa, fb = g0, g1
     side = 0
     tol = (EVENT_TIME_TOLERANCE + 4e-16 * abs(t0)) / max(h, 1e-300)
-    zero = 0  # 1: the far end is an exact zero, try just before it (see _step_to_crossing)
+    zero = 0  # 1: the far end is an exact zero, try just before it (_just_before)
     for _ in range(200):
         if b - a <= tol:
             break
         if zero == 1:
-            m = max(b - 0.5 * tol, 0.5 * (a + b))
+            m = _just_before(a, b, tol)
             zero = 2
         elif fb != fa:
             m = b - fb * (b - a) / (fb - fa)
@@ -326,12 +335,8 @@ def _step_to_crossing(model, data, work, c_, a_, b_, e_, g, pre, t, y, f0, h_fir
             hk = h_hi
             continue
         if side == -1 and gk == 0.0 and not zero_seen:
-            # The guard is exactly zero here (a nearest point that lands on a curve join):
-            # the root is this length, and the secant through a zero end would return it
-            # again and again, leaving bisection to close the bracket (23 trials, 138 right-
-            # hand sides, at the inverter's back-roller join).  Try just before it.
-            zero_seen = True
-            hk = max(h_hi - 0.5 * tol_t, 0.5 * (h_lo + h_hi))
+            zero_seen = True  # the root is exactly this length
+            hk = _just_before(h_lo, h_hi, tol_t)
             continue
         hk = h_lo + (h_hi - h_lo) * fa / (fa - fb) if fa != fb else 0.5 * (h_lo + h_hi)
         if not (h_lo < hk < h_hi) or it % 8 == 7:
@@ -601,7 +606,6 @@ def integrate(
             # event at its start: shorten this one until the gap is still at zero at its end,
             # so that the limit closes again without going past it (one step of 1.7 ms took
             # a hip limit 1.4e-4 rad past its stop).
-            creeping = False
             h *= 0.25
             counters[1] += 1
             step_rejected = True
@@ -613,6 +617,9 @@ def integrate(
             continue
         if event_g >= 0:
             pre = 1.0 if g_prev[event_g] > 0.0 else -1.0
+            # the guard at the far end of the crossing located on this step's extension
+            dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
+            g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
             if accurate and adaptive and p_.shape[0] > 0 and \
                     not _marks_a_switch(model.guard_kind[event_g]):
                 # No switch of the law at this crossing (a gap, a multiplier, a friction
@@ -623,8 +630,6 @@ def integrate(
                 # the step recomputed for each trial length (~3 trials of 6 stages each).
                 h_event = theta_before * h
                 t_at = t + h_event
-                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
-                g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
                 if h_event > 0.0:
                     eval_pos = _grid_outputs(t_eval, eval_pos, out_y, y, y_new, f0, f1, K, p_,
                                              t, h, t_at, ytmp)
@@ -658,8 +663,6 @@ def integrate(
                 # length is found by root finding on the guard at its end, started from the
                 # crossing on this step's extension (exact for an accurate step, an estimate
                 # for a rejected one).
-                dense(y, y_new, f0, f1, K, p_, h, theta_event, ytmp)
-                g_right = guard_single(model, data, work, event_g, t + theta_event * h, ytmp)
                 tol_t = 10.0 * EVENT_TIME_TOLERANCE + 4e-16 * abs(t)
                 err_event = _step_to_crossing(
                     model, data, work, c_, a_, b_, e_, event_g, pre, t, y, f0, theta_before * h,

@@ -112,9 +112,9 @@ def accelerations_near(model, data, work, t, q, qd, qdd):
     correction is not below ``NEAR_FACTOR_CORRECTION`` of the multipliers (a near-singular
     pose), or a Coulomb contact slides, the accelerations are computed as usual.
     """
-    # the rows through assemble_rows' compiled call, not inlined: a second inlined copy of
-    # every constraint kind (as forces_and_rows has) cost ~55 s of the first compile (84 -> 29 s
-    # for this module), the call ~0.1 us an output point
+    # the first half of accelerations(), but the rows through assemble_rows' compiled call,
+    # not inlined: a second inlined copy of every constraint kind cost ~55 s of the first
+    # compile (84 -> 29 s for this module), the call ~0.1 us an output point
     applied_forces(model, data, work, t, q, qd)
     m = assemble_rows(model, data, work, t, q, qd)
     nq = q.shape[0]

@@ -483,11 +483,10 @@ class _Driver:
             for u in self.unilateral_list:
                 if active[u] == 1 and (worst_c < 0 or lam[u] < worst):
                     worst_c, worst = u, float(lam[u])
-            if worst_c >= 0:
-                if worst < -self.lam_tol:
-                    self.release(worst_c, t, "multiplier negative at start" if first else
-                                 "multiplier negative after a mode change", float(lam[worst_c]))
-                    changed = True
+            if worst < -self.lam_tol:  # (then worst_c is that constraint)
+                self.release(worst_c, t, "multiplier negative at start" if first else
+                             "multiplier negative after a mode change", worst)
+                changed = True
             for c in self.with_friction:
                 p = int(model.con_friction_partner[c])
                 if changed or not d.active[c]:
