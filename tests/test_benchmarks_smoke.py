@@ -28,20 +28,28 @@ def test_chain4_quick_json():
             "fresh_process_s", "targets"} <= out.keys()
     assert out["benchmark"] == "chain4"
     assert out["machine"]["summary"]
-    assert out["settings_tried"]
-    for entry in out["settings_tried"]:
+    tried = out["settings_tried"]
+    # --quick: dopri5 at rtol 1e-3 and 1e-5, fixed-step rk4 (2 steps), srk46 and dopri5
+    assert [e["method"] for e in tried] == ["dopri5"] * 2 + ["rk4"] * 2 + ["srk46", "dopri5"]
+    for entry in tried:
         assert SETTING_KEYS <= entry.keys()
-        if entry["time"] is not None:
-            assert TIME_KEYS <= entry["time"].keys()
-            assert entry["time"]["runs"] == 3
+        assert entry["status"] == "success", entry["label"]
+        assert TIME_KEYS <= entry["time"].keys()
+        assert entry["time"]["runs"] == 3
+    # the quick ladder is built to fill both entries: its fourth- and fifth-order settings
+    # (h <= 20 ms, or adaptive) are within 1e-6 m, dopri5 at rtol 1e-5 or h = 5 ms within
+    # 1e-10 m; a missing entry is an accuracy regression
     for key, bound in (("cheapest_1e-6", 1e-6), ("tight_1e-10", 1e-10)):
-        best = out[key]  # None if no quick setting reached the bound
-        if best is None:
-            continue
+        best = out[key]
+        assert best is not None, f"no quick setting reached {bound:g} m"
         assert best["tip_error_m"] <= bound
         assert best["max_reaction_error_N"] is not None
         assert best["rhs_evaluations"] > 0
         assert TIME_KEYS <= best["time"].keys()
+        # the pick is the cheapest of the settings within the bound (whichever that is)
+        within = [e for e in tried if e["tip_error_m"] <= bound]
+        assert best["label"] in {e["label"] for e in within}
+        assert best["time"]["median_s"] == min(e["time"]["median_s"] for e in within)
     fresh = out["fresh_process_s"]
     assert TIME_KEYS <= fresh.keys() and fresh["runs"] >= 1
     assert {"cheapest_1e-6_s", "tight_1e-10_s", "fresh_process_s", "met"} <= out["targets"].keys()

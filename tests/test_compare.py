@@ -143,6 +143,26 @@ def test_bias_max_and_when():
     assert np.median(e) == pytest.approx(0.005, abs=1e-9)
 
 
+def test_simulation_with_event_rows_is_interpolated_per_stretch():
+    # ``inversim run`` writes the states just before and after each event at its time: two
+    # equal times.  A point that bounces, x = |t - 0.5| (its velocity jumps at the event),
+    # sampled with both rows at 0.5 s: each stretch is linear, so a spline over each alone is
+    # exact, while one spline across the kink would ring (3 mm here)
+    grid = np.arange(0.0, 1.0 + 1e-12, 0.02)
+    t = np.sort(np.concatenate([grid, [0.5]]))
+    sim = pd.DataFrame({"t": t, "p_x": np.abs(t - 0.5), "p_y": np.zeros(t.size)})
+    tm = np.arange(0.013, 0.99, 0.01)
+    meas = MarkerTracks(tm, {"m": np.column_stack([np.abs(tm - 0.5), np.zeros(tm.size)])}, "m")
+    res = compare(sim, meas, {"m": "p"})
+    assert res.summary.iloc[0]["n"] == tm.size
+    assert res.summary.iloc[0]["max_abs"] < 1e-12
+    # a decreasing time is still an error, naming where
+    bad = sim.copy()
+    bad.loc[10, "t"] = 0.1
+    with pytest.raises(ValueError, match=r"must not decrease; t = 0.18 s at row 9 is followed by t = 0.1 s"):
+        compare(bad, meas, {"m": "p"})
+
+
 def test_offset_given_as_text_and_time_range():
     sim = sim_frame()
     tm = np.arange(0, 3, 1 / 400)

@@ -56,9 +56,8 @@ def test_impossible_design_is_recorded_and_the_rest_complete(evaluator):
 def test_peak_force_sensitivity_does_not_depend_on_the_output_step():
     # The peak joint forces come just before the ankle reaches its limit (0.695 s), between
     # output points. Taken on the output grid, their central differences were the grid's
-    # noise: S(toe force, chain speed) +12.4 on 2 ms, S(toe force, e_x) +6.1 (flagged), with
-    # the peak's true sensitivities +1.8 and -1.3. Refined peaks give one derivative on any
-    # grid, smooth under step halving.
+    # noise: S(toe force, chain speed) +12.4 on 2 ms, S(toe force, e_x) +6.1 (flagged).
+    # Refined peaks give one derivative on any grid, smooth under step halving.
     coarse = InversionEvaluator()
     fine = InversionEvaluator({"output_step": "0.25 ms"})
     rows = {}
@@ -71,5 +70,15 @@ def test_peak_force_sensitivity_does_not_depend_on_the_output_step():
         assert not a["discontinuous"] and not b["discontinuous"], p
         assert a["sensitivity"] == pytest.approx(b["sensitivity"], rel=2e-2), p
         assert a["sensitivity_error"] < 0.05 * abs(a["sensitivity"]), p
-    assert 1.0 < rows["coarse"]["chain_speed"]["sensitivity"] < 3.0
-    assert rows["coarse"]["track_semi_axis_x"]["sensitivity"] < 0.0
+    # An independent estimate: a plain central difference of two full runs at +-0.3 %,
+    # against the tool's Richardson value from +-1 % and +-0.5 %. Its truncation error is
+    # ~0.03 % (the tool's D(h) and D(h/2) differ by 0.25 %; it scales with step^2); the
+    # peak's integration noise, a scatter of up to 0.044 N (4e-5 of it) about a quadratic
+    # fit over +-0.3 %, gives up to ~1 % in the quotient: hence 2 %.
+    y0 = coarse({})["toe_force_peak"]
+    for p in ("chain_speed", "track_semi_axis_x"):
+        p0, d = coarse.default(p), 3e-3
+        up = coarse({p: p0 * (1 + d)})["toe_force_peak"]
+        down = coarse({p: p0 * (1 - d)})["toe_force_peak"]
+        central = (up - down) / (2 * d * y0)
+        assert rows["coarse"][p]["sensitivity"] == pytest.approx(central, rel=2e-2), p

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from inversim.engine import CircularArc, ConstantRate, System, simulate
+from inversim.engine import ConstantRate, System, simulate
 from inversim.models import chain4
 
 try:
@@ -21,9 +21,11 @@ try:
         pendulum,
         slider_crank,
     )
+    from tests.test_engine_features import particle_on_a_circle
 except ImportError:  # running from inside tests/
     from reference import chain4 as chain4_ref
     from reference import double_pendulum, particle_on_circle, pendulum, slider_crank
+    from test_engine_features import particle_on_a_circle
 
 G = 9.81
 
@@ -80,7 +82,6 @@ def test_slider_crank_kinematics_and_driving_torque():
     t = np.linspace(0.0, 1.0, 201)
     result = simulate(system, 1.0, t_eval=t, rtol=1e-11, atol=1e-13)
     assert result.status == "success", result.message
-    ref = slider_crank.kinematics(t, r, l, omega)
     x = result.coordinate("slider.x")
     assert np.abs(x - slider_crank.slider_position(t, r, l, omega)).max() < 1e-10
     v = result.qd[:, result.compiled.coordinate_names.index("slider.x")]
@@ -90,7 +91,10 @@ def test_slider_crank_kinematics_and_driving_torque():
     rod = result.coordinate("rod.theta")
     assert np.abs(np.angle(np.exp(1j * (rod - slider_crank.rod_angle(t, r, l, omega))))).max() \
         < 1e-10
-    assert ref is not None
+    ref = slider_crank.kinematics(t, r, l, omega)
+    i = result.compiled.coordinate_names.index("rod.theta")
+    assert np.abs(result.qd[:, i] - ref["phi_dot"]).max() < 1e-9
+    assert np.abs(result.qdd[:, i] - ref["phi_ddot"]).max() < 1e-7
     tau = slider_crank.driving_torque_virtual_work(r, l, omega, *m)(t)
     torque = result.driver("motor")["torque"].to_numpy()
     assert np.abs(torque - tau).max() < 1e-7 * max(1.0, np.abs(tau).max())
@@ -206,22 +210,15 @@ def test_four_bar_damping_is_accounted_for():
 
 
 def test_particle_leaves_circle_at_cos_two_thirds():
-    radius, theta0 = 0.5, 0.05
-    system = System()
-    pos = radius * np.array([math.sin(theta0), math.cos(theta0)])
-    ball = system.add_body("ball", mass=0.2, inertia=1e-6, position=tuple(pos))
-    # clockwise arc over the top: its left normal points outwards, so Phi >= 0 outside
-    arc = CircularArc((0.0, 0.0), radius, math.pi / 2 + 0.2, -math.pi)
-    system.add_point_on_curve("surface", ball, (0.0, 0.0), arc, unilateral=True)
+    system, radius, theta0, _ = particle_on_a_circle()
     result = simulate(system, 1.5, rtol=1e-12, atol=1e-14)
     assert result.status == "success", result.message
     released = [e for e in result.events if e.element == "surface" and e.kind == "released"]
     assert len(released) == 1
-    theta_ref, t_ref = particle_on_circle.departure(radius, theta0)
+    _, t_ref = particle_on_circle.departure(radius, theta0)
     # released at rest at theta0 from the top: cos(theta) = 2/3 cos(theta0) (-> 2/3 from the top)
-    assert abs(math.cos(theta_ref) - 2 / 3 * math.cos(theta0)) < 1e-12
     pos_at = result.point("ball", (0.0, 0.0))[np.searchsorted(result.t, released[0].time)]
-    assert abs(pos_at[1] / radius - math.cos(theta_ref)) < 1e-6
+    assert abs(pos_at[1] / radius - 2 / 3 * math.cos(theta0)) < 1e-6
     assert abs(released[0].time - t_ref) <= 1e-8
     # and it does not touch again
     assert not [e for e in result.events if e.kind == "closed"]

@@ -70,8 +70,11 @@ def test_over_constrained_model_is_named():
     # a second hinge of the same bar to ground half a metre away: impossible with a 1 m bar
     # hanging from the first, unless the bar jumps; the assembly must say which ones conflict
     s.add_revolute("second_pivot", s.ground, (0.7, 0.0), bar, "tip")
-    with pytest.raises(AssemblyError, match=r"pivot|second_pivot"):
+    with pytest.raises(AssemblyError, match="dependent constraints: ") as info:
         simulate(s, 1.0)
+    # each by its exact name ("pivot" alone is also a substring of "second_pivot")
+    listed = str(info.value).split("dependent constraints: ")[1].split(". ")[0]
+    assert sorted(listed.split(", ")) == ["pivot", "second_pivot"]
 
 
 def test_duplicate_names_and_bad_settings():
@@ -111,8 +114,15 @@ def test_assembly_moves_rough_coordinates_and_reports():
 def test_fixed_coordinates_stay():
     s, bar = pendulum(angle=-math.pi / 2 + 0.3)
     bar.position = (0.0, -0.5)
-    q, _, report = assemble(s.compile(), fixed=["bar.theta"])
-    assert abs(q[2] - bar.angle) < 1e-5
+    compiled = s.compile()
+    q, _, report = assemble(compiled, fixed=["bar.theta"])
+    assert report.residual <= 1e-12
+    assert np.linalg.norm(compiled.system.bodies[0].to_world("top", q)) < 1e-12
+    # a fixed coordinate's weight is 1e6 times larger, W_theta = 1e6 L^2 (L = marker_span =
+    # 0.5 m), and the step is to first order the W-nearest point on the circle c = 0.5 e(theta)
+    # from c0 = (0, -0.5): d/dtheta [|c - c0|^2 + W_theta dtheta^2] = 0.5 cos(theta0)
+    # + 2 W_theta dtheta = 0, so dtheta = -cos(theta0) / (4 W_theta) = -1e-6 sin(0.3)
+    assert abs(report.moved[2] + 1e-6 * math.sin(0.3)) < 1e-9
 
 
 # --------------------------------------------------------- redundancy, singularity
@@ -152,10 +162,13 @@ def test_stretched_leg_is_singular_and_reported():
     assert np.isfinite(result.multipliers).all()
     # it hangs still: gravity is carried through the straight leg
     assert np.abs(result.q[-1] - result.q[0]).max() < 1e-9
-    # statically indeterminate: hip and guide share the weight (minimum-norm split)
-    hip = result.reaction("hip")["fy"].to_numpy()
-    guide = result.reaction("foot_guide")["fy"].to_numpy()
-    assert np.allclose(hip + guide, 2 * G, atol=1e-9)
+    # statically indeterminate: vertical balance of thigh and shank (1 kg each), hip - knee
+    # = g and knee + guide = g (knee: the force on the shank), leaves one free; the minimum
+    # norm of (g + knee)^2 + knee^2 + (g - knee)^2 is at knee = 0, so hip = guide = g; no
+    # horizontal force (the guide cannot take one, then neither can the joints)
+    for name, fy in (("hip", G), ("knee", 0.0), ("foot_guide", G)):
+        force = result.reaction(name)[["fx", "fy"]].to_numpy()
+        assert np.abs(force - [0.0, fy]).max() < 1e-9, name
 
 
 # ------------------------------------------------------------- unilateral, impacts
@@ -171,6 +184,9 @@ def test_joint_limit_plastic_impact_and_static_torque():
     inertia_pivot = mass * length**2 / 3
     drop = mass * G * length / 2 * math.sin(-stop)
     assert abs(closed[0].detail["energy_lost"] - drop) < 1e-8  # all kinetic energy lost
+    # it arrives swinging down at the rate of I_pivot w^2 / 2 = drop
+    approach = closed[0].detail["approach_velocity"]
+    assert approach == pytest.approx(-math.sqrt(2 * drop / inertia_pivot), rel=1e-9)
     after = result.t > closed[0].time + 1e-6
     assert np.abs(result.qd[after, 2]).max() < 1e-9
     torque = result.multiplier("stop.lower")[after, 0]
@@ -178,7 +194,6 @@ def test_joint_limit_plastic_impact_and_static_torque():
     assert np.allclose(torque, expected, rtol=1e-9)
     eb = result.energy_balance()
     assert np.abs(eb["error"]).max() < 1e-8 * drop
-    assert inertia_pivot > 0
 
 
 def test_bouncing_ball_restitution():
@@ -354,12 +369,18 @@ def test_driven_point_along_composite_path_stops_on_joins():
     expected = path.position(s_of_t)
     assert np.abs(np.column_stack([x, y]) - expected).max() < 1e-10
     drive = result.driver("chain")
-    on_arc = (result.t > 0.41) & (result.t < joins[1] - 0.01)
-    # centripetal force m v^2 / r on the arc, no tangential force at constant speed
-    force = np.hypot(drive["force_x"], drive["force_y"] - 9.81 * 1.0 * 0)
-    assert np.allclose(force[on_arc] - 0.0, np.hypot(
-        -(0.5**2 / 0.1) * expected[on_arc, 0] / 0.1,
-        -(0.5**2 / 0.1) * expected[on_arc, 1] / 0.1 + 9.81), rtol=1e-8)
+    force = drive[["force_x", "force_y"]].to_numpy()
+    # the drive is the only force besides gravity: F = m (a - g), m = 1 kg; on the arc
+    # (centre 0, r = 0.1 m) a = -(v^2 / r) p / r, centripetal, with no tangential part at
+    # constant speed; on the straight runs a = 0, so F = (0, m g) holds the cart up.  The
+    # joins themselves (either side may be output) are left out
+    on_arc = (result.t > joins[0] + 1e-6) & (result.t < joins[1] - 1e-6)
+    straight = (result.t < joins[0] - 1e-6) | (result.t > joins[1] + 1e-6)
+    assert on_arc.any() and (result.t < joins[0]).any() and (result.t > joins[1]).any()
+    arc = -(0.5**2 / 0.1) * expected[on_arc] / 0.1 + [0.0, G]
+    np.testing.assert_allclose(force[on_arc], arc, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(force[straight], np.tile([0.0, G], (straight.sum(), 1)),
+                               rtol=0, atol=1e-9)
 
 
 def test_switches_cost_few_rejected_steps():
@@ -468,8 +489,9 @@ def test_result_tables_and_atomic_export(tmp_path):
             "energy:kinetic"} <= set(frame.columns)
     p = result.to_parquet(tmp_path / "run" / "series.parquet")
     c = result.to_csv(tmp_path / "run" / "series.csv")
-    assert pd.read_parquet(p).shape == frame.shape
-    assert pd.read_csv(c).shape == frame.shape
+    pd.testing.assert_frame_equal(pd.read_parquet(p), frame)
+    # text round-trip: allow for the last digit, nothing more
+    pd.testing.assert_frame_equal(pd.read_csv(c), frame, check_exact=False, rtol=1e-15, atol=0)
     assert not [f for f in (tmp_path / "run").iterdir() if f.name.startswith(".")]
     assert result.counters["steps"] > 0 and result.counters["rhs_evaluations"] > 0
     assert "status='success'" in repr(result)

@@ -35,6 +35,12 @@ def test_block_slides_with_coulomb_deceleration():
     along = r.q[:, :2] @ d
     a = G * (math.sin(alpha) - mu * math.cos(alpha))
     assert np.allclose(along, 0.5 * a * t**2, atol=1e-9)
+    # slipping, friction acts through the contact's row: its force on the block is the
+    # normal force m g cos(alpha) plus mu times that up the slope, against the sliding
+    normal = np.array([-d[1], d[0]])
+    fn = 1.5 * G * math.cos(alpha)
+    force = r.reaction("contact")[["fx", "fy"]].to_numpy()
+    assert np.abs(force - (fn * normal - mu * fn * d)).max() < 1e-9
     eb = r.energy_balance()
     assert eb["dissipated"].iloc[-1] == pytest.approx(mu * 1.5 * G * math.cos(alpha) * along[-1],
                                                       rel=1e-8)
@@ -43,14 +49,17 @@ def test_block_slides_with_coulomb_deceleration():
 
 def test_block_sticks_below_the_friction_angle():
     alpha, mu = math.radians(20), 0.5  # tan 20 deg = 0.36 < mu
-    s, _ = block_on_incline(alpha, mu)
+    s, d = block_on_incline(alpha, mu)
     r = simulate(s, 0.5, rtol=1e-11, atol=1e-13)
     assert not [e for e in r.events if e.kind == "slip"]
     assert np.abs(r.q[-1, :2]).max() < 1e-12
-    ft = r.multiplier("lock")[:, 0]
-    fn = r.multiplier("contact")[:, 0]
-    assert np.allclose(np.abs(ft), 1.5 * G * math.sin(alpha), rtol=1e-9)
-    assert np.allclose(fn, 1.5 * G * math.cos(alpha), rtol=1e-9)
+    # held still, the lock pushes the block up the slope with the weight's component along
+    # it, and the contact presses it off the surface (its left normal) with the rest
+    normal = np.array([-d[1], d[0]])
+    ft = r.reaction("lock")[["fx", "fy"]].to_numpy()
+    fn = r.reaction("contact")[["fx", "fy"]].to_numpy()
+    assert np.abs(ft - (-1.5 * G * math.sin(alpha) * d)).max() < 1e-9
+    assert np.abs(fn - 1.5 * G * math.cos(alpha) * normal).max() < 1e-9
 
 
 def test_sliding_block_stops_and_sticks():
@@ -70,3 +79,11 @@ def test_friction_needs_a_unilateral_contact_and_a_lock():
         s.add_coulomb_friction("contact", "lock", -0.2)
     with pytest.raises(ModelError, match="must be unilateral"):
         s.add_coulomb_friction("lock", "lock", 0.2)
+    # no lock: a constraint that is no bilateral line coordinate (the contact itself), or a
+    # name that is no constraint; the friction is known by its contact, so that is named too
+    with pytest.raises(ModelError, match=r"tangential constraint 'contact' \(unilateral "
+                                         r".*\) must be a bilateral line_coordinate"):
+        s.add_coulomb_friction("contact", "contact", 0.2)
+    with pytest.raises(ModelError, match=r"'slide_lock' does not exist") as info:
+        s.add_coulomb_friction("contact", "slide_lock", 0.2)
+    assert "'contact'" in str(info.value)

@@ -6,11 +6,13 @@ import multiprocessing
 import os
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from inversim.analysis import sweep as sweep_module
 from inversim.analysis.evaluator import FunctionEvaluator
 from inversim.analysis.execution import (
     auto_chunk_size,
@@ -227,14 +229,56 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     assert "30/30" in err and "run/s" in err
 
 
-def test_per_run_overhead_is_well_under_a_millisecond(tmp_path):
-    """Median per-run cost of the machinery (in-process, chunk files written) < 0.5 ms."""
-    ev = FunctionEvaluator(busy, {"x": 0.0, "cost": 1e-4})
-    spec = ListSpec([{"x": float(i)} for i in range(400)])
-    walls = []
-    for i in range(3):
-        t0 = time.perf_counter()
-        run_sweep(ev, spec, workers=1, progress=False, out_dir=tmp_path / str(i))
-        walls.append(time.perf_counter() - t0)
-    overhead = np.median(walls) / 400 - 1e-4
-    assert overhead < 5e-4, f"{overhead * 1e6:.0f} us per run"
+class Counting:
+    """Evaluator counting its calls and the processes they ran in; it refuses to be pickled,
+    so any hand-over to a pool or a Dask cluster fails."""
+
+    def __init__(self):
+        self.calls = 0
+        self.pids = set()
+
+    def __reduce_ex__(self, protocol):
+        raise AssertionError("the in-process sweep pickled the evaluator")
+
+    def parameter_names(self):
+        return ["x"]
+
+    def default(self, name):
+        return 0.0
+
+    def to_si(self, name, value):
+        return float(value)
+
+    def __call__(self, overrides):
+        self.calls += 1
+        self.pids.add(os.getpid())
+        return {"x2": 2 * overrides.get("x", 0.0), "status": "ok"}
+
+
+def test_in_process_sweep_adds_no_per_run_work(tmp_path, monkeypatch):
+    # The machinery's time per run is measured by benchmarks/sweep.py (overhead against bare
+    # evaluations around each sweep), never timed here. What keeps it small is checked
+    # instead: in process each run is one evaluator call, nothing is pickled or started, and
+    # files are written per chunk and per sweep, never per run.
+    written = []
+    real_write = sweep_module.atomic_write
+
+    def counting_write(path, write):
+        written.append(Path(path).relative_to(tmp_path).as_posix())
+        return real_write(path, write)
+
+    monkeypatch.setattr(sweep_module, "atomic_write", counting_write)
+    ev = Counting()
+    children = set(multiprocessing.active_children())
+    res = run_sweep(ev, ListSpec([{"x": float(i)} for i in range(400)]), workers=1,
+                    progress=False, out_dir=tmp_path)
+    assert ev.calls == 400 and ev.pids == {os.getpid()}
+    assert set(multiprocessing.active_children()) == children
+    assert list(res.table["x2"]) == [2.0 * i for i in range(400)]
+    # chunks of ceil(400 / 8) = 50 runs (8 chunks per worker), each file written once
+    chunks = [w for w in written if w.startswith("chunks/")]
+    assert chunks == [f"chunks/chunk-{k:06d}.parquet" for k in range(8)]
+    # per sweep: the manifest when it starts and when it is complete, the two result tables
+    assert sorted(set(written) - set(chunks)) == ["manifest.json", "results.csv",
+                                                   "results.parquet"]
+    assert len(written) == len(chunks) + 4

@@ -173,9 +173,15 @@ def test_readable_table_and_correlated_residual_warning():
 def test_prediction_horizon():
     t = np.linspace(0, 2, 201)
     err = 1e-4 * np.exp(3 * t)  # crosses 0.01 at ln(100)/3 = 1.535 s
+    # Linear interpolation on a convex error: the chord lies above the curve by at most
+    # dt^2/8 max e'' over the step, so it crosses early, by at most that gap over min e':
+    # 0 <= exact - h <= dt^2/8 * 3 exp(3 dt) = 3.9e-5 s with dt = 0.01 s (the grid step,
+    # which is all a non-interpolated answer would achieve).
+    bound = 0.01**2 / 8 * 3 * math.exp(3 * 0.01)
     h = prediction_horizon(t, err, 0.01)
-    assert h == pytest.approx(math.log(100) / 3, abs=0.01)
-    assert prediction_horizon(t, err, 0.01, interpolate=False) >= h
+    assert 0 <= math.log(100) / 3 - h <= bound
+    # without interpolation: the first sample above, 1.54 s
+    assert prediction_horizon(t, err, 0.01, interpolate=False) == pytest.approx(1.54, abs=1e-12)
     assert prediction_horizon(t, err, 1e3) == math.inf
     assert prediction_horizon(t, err, 1e-6) == 0.0
     # measured from a later start
@@ -184,8 +190,11 @@ def test_prediction_horizon():
     e2 = err.copy()
     e2[50] = 1.0
     e2[60] = np.nan
-    assert prediction_horizon(t, e2, 0.01) == pytest.approx(0.49, abs=0.011)
+    # the spike's crossing: linear between (0.49 s, err[49]) and (0.50 s, 1.0)
+    spike = 0.49 + 0.01 * (0.01 - err[49]) / (1.0 - err[49])
+    assert prediction_horizon(t, e2, 0.01) == pytest.approx(spike, abs=1e-12)
     assert prediction_horizon(t, e2, 0.01, min_duration=0.05) == pytest.approx(h, abs=1e-9)
     # several columns: the worst counts
     both = np.column_stack([err, 2 * err])
-    assert prediction_horizon(t, both, 0.01) == pytest.approx(math.log(50) / 3, abs=0.01)
+    # 2 err crosses at ln(50)/3; e''/e' is still 3, so the same bound holds
+    assert 0 <= math.log(50) / 3 - prediction_horizon(t, both, 0.01) <= bound

@@ -68,12 +68,20 @@ def test_compliant_end_stops_engage_and_keep_the_energy_balance():
     scale = np.abs(eb["work_drive"]).max() + np.abs(eb["potential_gravity"] -
                                                      eb["potential_gravity"].iloc[0]).max()
     assert np.abs(run.series["energy_error"]).max() <= 1e-6 * scale
-    # beyond its limit the hip carries the stop's torque on top of its spring-damper
+    # the hip torque on the body is its spring-damper and, beyond the limit, the stop's
+    # one-sided spring-damper (pushing back, never pulling), written here in the paper's
+    # hip angle phi4 (theta_body - theta_thigh = phi4 + const)
     p = run.params
-    over = run.series["hip_angle"].to_numpy() > p["hip_joint_angle_max"] + 1e-3
-    assert over.any()
-    assert np.abs(run.series["hip_torque"].to_numpy()[over]).max() > \
-        p["limit_stiffness"] * 1e-3
+    s, res = run.series, run.result
+    names = res.compiled.coordinate_names
+    phi4 = s["hip_angle"].to_numpy()
+    rate = res.qd[:, names.index("body.theta")] - res.qd[:, names.index("thigh.theta")]
+    over = phi4 - p["hip_joint_angle_max"]
+    stop = np.where(over > 0.0, np.maximum(0.0, p["limit_stiffness"] * over
+                                           + p["limit_damping"] * rate), 0.0)
+    hand = -p["hip_stiffness"] * (phi4 - p["hip_joint_angle"]) - p["hip_damping"] * rate - stop
+    assert (over > 1e-3).any() and stop.max() > 0.1  # the stop is well engaged
+    assert np.abs(s["hip_torque"].to_numpy() - hand).max() <= 1e-12 * np.abs(hand).max() + 1e-12
 
 
 def test_default_tolerance_is_converged(default_run):
@@ -107,7 +115,7 @@ def test_peaks_do_not_depend_on_the_output_step(default_run):
         for k in ("force_peak", "tension_peak", "torque_peak"):
             assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 2e-4 * abs(b["joints"][j][k]), \
                 (j, k, a["joints"][j][k], b["joints"][j][k])
-        for k in ("force_peak_time", "torque_peak_time"):
+        for k in ("force_peak_time", "tension_peak_time", "torque_peak_time"):
             assert abs(a["joints"][j][k] - b["joints"][j][k]) <= 2e-5, (j, k)
         # never below the largest sample of the series
         assert a["joints"][j]["force_peak"] >= default_run.series[f"{j}_force"].max()
@@ -139,11 +147,100 @@ def test_series_holds_both_sides_of_every_event(default_run):
 
 def test_a_crossing_is_reported_once():
     # at rtol 3e-6 the first-order step across the back roller's curve join (0.424 s) fell
-    # short of it, and the restart reported the same join again 1.2e-10 s later
+    # short of it, and the restart reported the same join again 1.2e-10 s later.  The
+    # joins expected: where the rollers' arc lengths of the independent solve of the
+    # paper's Eqs. 5-10 cross the ends of the half ellipse (s = 0 and S_e there)
+    from scipy.optimize import brentq
+
     r = run_inversion({"rtol": 3e-6, "atol": 3e-8})
-    joins = [(e.element, e.detail["arc_length"]) for e in r.result.events
-             if e.kind == "curve_join"]
-    assert len(joins) == 4 and len(set(joins)) == 4
+    ts = np.linspace(0.0, r.params["duration"], 161)
+    arcs = np.array([trolley_kinematics.arc_lengths(t) for t in ts])
+    expected = []
+    for k, roller in enumerate(("front_roller", "back_roller")):
+        for join in (0.0, trolley_kinematics.S_ELLIPSE):
+            v = arcs[:, k] - join
+            for i in np.nonzero(np.sign(v[:-1]) != np.sign(v[1:]))[0]:
+                def gap(t, k=k, join=join):
+                    return trolley_kinematics.arc_lengths(t)[k] - join
+
+                expected.append((brentq(gap, ts[i], ts[i + 1], xtol=1e-13), roller))
+    expected.sort()
+    joins = [(e.time, e.element) for e in r.result.events if e.kind == "curve_join"]
+    assert [j[1] for j in joins] == [e[1] for e in expected]
+    # the event is reported just past the join (the step across it, ~10 ps)
+    assert np.abs(np.subtract([j[0] for j in joins], [e[0] for e in expected])).max() < 1e-9
+
+
+def test_joint_loads_balance_each_segment(default_run):
+    # The joint loads an engineer reads, against Newton-Euler for each leg segment (and the
+    # body in flight): m a = F(lower joint) - F(upper joint) + m g and
+    # I alpha = r_lower x F_lower - r_upper x F_upper + tau_lower - tau_upper about the
+    # segment's centre, with the series' forces (each joint's on its distal segment, ground
+    # axes), torques and joint points.  It checks the sign conventions, the distal/proximal
+    # bookkeeping and the torques' parts (spring, damper, the rigid limits' multipliers);
+    # the accelerations are then checked against the motion itself, by finite differences
+    # of the positions on the integrator's continuous extension.
+    s, res = default_run.columns, default_run.result
+    comp = res.compiled
+    names = comp.coordinate_names
+    gravity = np.asarray(comp.system.gravity)
+
+    def force(j):
+        return np.column_stack([s[f"{j}_fx"], s[f"{j}_fy"]])
+
+    def point(j):
+        return np.column_stack([s[f"{j}_x"], s[f"{j}_y"]])
+
+    def moment(r, f):
+        return r[:, 0] * f[:, 1] - r[:, 1] * f[:, 0]
+
+    scale = max(np.abs(force(j)).max() for j in ("toe", "ankle", "knee", "hip"))
+    assert scale > 1000.0  # the legs are stretched hard at the ankle limit
+    segments = {"foot": ("toe", "ankle"), "shank": ("ankle", "knee"), "thigh": ("knee", "hip"),
+                "body": ("hip", None)}
+    free = s["region"] == 3  # the body only away from the pallet's contact forces
+    assert free.sum() > 100
+    for seg, (lower, upper) in segments.items():
+        ix, iy, it = (names.index(f"{seg}.{c}") for c in ("x", "y", "theta"))
+        mass, inertia = comp.model.mass[ix], comp.model.mass[it]
+        centre = res.q[:, [ix, iy]]
+        f = force(lower) + mass * gravity
+        tau = moment(point(lower) - centre, force(lower)) + s[f"{lower}_torque"]
+        if upper is not None:
+            f = f - force(upper)
+            tau = tau - moment(point(upper) - centre, force(upper)) - s[f"{upper}_torque"]
+        rows = free if seg == "body" else np.ones(free.size, dtype=bool)
+        linear = (mass * res.qdd[:, [ix, iy]] - f)[rows]
+        angular = (inertia * res.qdd[:, it] - tau)[rows]
+        assert np.abs(linear).max() <= 1e-12 * scale, seg
+        assert np.abs(angular).max() <= 1e-12 * scale * 0.1, seg  # limbs ~0.1 m
+    # along/across each limb from its joint points: tension pulls the limb apart at the
+    # joint (the toe, ankle and knee on the limb above them, the hip on the thigh)
+    far = {"toe": "ankle", "ankle": "knee", "knee": "hip", "hip": "knee"}
+    for j in ("toe", "ankle", "knee", "hip"):
+        on_limb = -force(j) if j == "hip" else force(j)
+        out = point(j) - point(far[j])
+        out /= np.linalg.norm(out, axis=1)[:, None]
+        axis = out if j == "hip" else -out  # the limb's axis, from its lower joint up
+        across = np.column_stack([-axis[:, 1], axis[:, 0]])
+        assert np.abs(s[f"{j}_tension"] - np.einsum("ij,ij->i", on_limb, out)).max() \
+            <= 1e-12 * scale, j
+        assert np.abs(s[f"{j}_shear"] - np.einsum("ij,ij->i", on_limb, across)).max() \
+            <= 1e-12 * scale, j
+    # the accelerations against the motion: second differences of the positions on the free
+    # swing (no event between 0.80 and 1.10 s), whose truncation is ~d^2/12 of the fourth
+    # derivative (~3e-4 of the accelerations here)
+    times = np.linspace(0.80, 1.10, 31)
+    d = 2e-4
+    sub = res.at(np.sort(np.concatenate([times - d, times, times + d])))
+    q = sub.q.reshape(times.size, 3, -1)
+    second = (q[:, 2] - 2.0 * q[:, 1] + q[:, 0]) / d**2
+    qdd = sub.qdd.reshape(times.size, 3, -1)[:, 1]
+    for seg in segments:
+        for c in ("x", "y", "theta"):
+            i = names.index(f"{seg}.{c}")
+            assert np.abs(second[:, i] - qdd[:, i]).max() <= 1e-3 * np.abs(qdd[:, i]).max(), \
+                (seg, c)
 
 
 def test_energy_balance_closes(default_run):
@@ -273,7 +370,16 @@ def test_coulomb_law_holds_while_sticking(rtol):
     stick = s["region"] == 1
     excess = (np.abs(s["f_t"]) - mu * s["f_n"])[stick]
     assert excess.max() <= 1e-6 * (mu * s["f_n"]).max(), excess.max()
-    assert run.summary["slide_time"] == pytest.approx(0.3996, abs=1e-4)
+    # ... and the lock lets go where the force reaches the cone, not before: in the state
+    # just before the slip event |f_t| = mu f_n (to the tolerance), just after it the
+    # sliding law gives it exactly
+    slip = [e for e in run.result.events if e.kind == "slip"]
+    assert [e.element for e in slip] == ["stop"]
+    assert run.summary["slide_time"] == slip[0].time
+    at = s[(s["t"] == slip[0].time) & s["at_event"]]
+    ratio = (np.abs(at["f_t"]) / at["f_n"]).to_numpy()
+    assert at["region"].tolist() == [1, 2]
+    assert ratio[0] == pytest.approx(mu, rel=100 * rtol) and ratio[1] == pytest.approx(mu)
 
 
 def test_coulomb_friction_force_is_reported_while_sliding():

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -112,8 +113,8 @@ def test_orientation(run):
     np.testing.assert_allclose(axa.lines[0].get_ydata(),
                                np.degrees(run.series["body_angle"]))
     assert _has(f, "lift-off")
-    if run.summary.get("legs_stretched_time") is not None:
-        assert _has(f, "legs stretched")
+    assert run.summary["legs_stretched_time"] is not None  # the default run stretches its legs
+    assert _has(f, "legs stretched")
 
 
 def test_singularity(run):
@@ -147,8 +148,26 @@ def test_joint_loads(run):
     for j in ("toe", "ankle", "knee", "hip"):
         assert j in ylabels
     assert "[N]" in ylabels and "[N·m]" in ylabels
-    peaks = [t.get_text() for ax in f.axes for t in ax.texts if t.get_text().startswith("peak")]
-    assert len(peaks) == 8
+    # each panel's label gives the summary's peak (refined between output points) to the
+    # digits shown: within half a unit of the last digit
+    found = 0
+    for ax in f.axes:
+        joint = next(j for j in fig.JOINTS if fig.JOINT_LABELS[j] in ax.get_ylabel())
+        kind = "torque" if "torque" in ax.get_ylabel() else "force"
+        labels = [t.get_text() for t in ax.texts if t.get_text().startswith("peak")]
+        assert len(labels) == 1, (joint, kind)
+        m = re.fullmatch(r"peak (-?\d+(?:\.(\d+))?) (N|N·m)\nat (\d+\.(\d+)) s", labels[0])
+        assert m, labels[0]
+        assert m[3] == ("N·m" if kind == "torque" else "N")
+        pk = run.summary["joints"][joint]
+        value, t_peak = pk[f"{kind}_peak"], pk[f"{kind}_peak_time"]
+        assert abs(float(m[1]) - value) <= 0.5 * 10.0 ** -len(m[2] or ""), labels[0]
+        assert abs(float(m[4]) - t_peak) <= 0.5 * 10.0 ** -len(m[5]), labels[0]
+        # a peak refined between the samples is at least the largest sampled one
+        sampled = run.series[f"{joint}_{kind}"].to_numpy()
+        assert abs(value) >= np.nanmax(np.abs(sampled)) - 1e-9 * abs(value), labels[0]
+        found += 1
+    assert found == 8
 
 
 def test_machine(run):
@@ -219,8 +238,8 @@ def test_region_spans(run):
     assert all(s[1] == n[0] for s, n in zip(spans[:-1], spans[1:], strict=True))
     assert [r for *_, r in spans] == run.summary["regions"]
     lift = run.summary["lift_off_time"]
-    if lift is not None:
-        assert any(math.isclose(a, lift) for a, _, _ in spans)
+    assert lift is not None  # the default run lifts off
+    assert any(math.isclose(a, lift) for a, _, _ in spans)
 
 
 def test_animate(short_run, tmp_path):

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.integrate import cumulative_simpson
 from scipy.stats import chi2
 
 from inversim.engine import simulate
@@ -71,11 +72,25 @@ def test_engine_model_matches_minimal_coordinate_reference():
     engine = simulate_angles(TRUE, th0, om0, t, rtol=1e-12, atol=1e-13)
     ref = reference.simulate(TRUE.reference_params(), th0, om0, t)
     assert np.max(np.abs(engine - ref["theta"])) <= 1e-8
-    # energy of the model's own formula against the reference's; it decays with friction
-    e = energy(TRUE, engine, np.gradient(engine, t, axis=0))
+    # energy of the model's own formula against the reference's
     e_ref = reference.energy(TRUE.reference_params(), ref["theta"], ref["omega"])
     np.testing.assert_allclose(energy(TRUE, ref["theta"], ref["omega"]), e_ref, atol=1e-12)
-    assert e[-1] < e[0]
+
+
+def test_engine_model_energy_drop_equals_the_friction_work():
+    # the joint dampers are the only non-conservative forces: dE/dt = -c1 w1^2 - c2 (w2 - w1)^2
+    # along the engine's own trajectory (its angles and rates, not differentiated samples)
+    t = np.linspace(0.0, 2.0, 2001)
+    q0, qd0 = state(TRUE, (-2.0, 0.4), (5.0, -8.0))
+    res = simulate(build(TRUE).compile(), 2.0, t_eval=t, q0=q0, qd0=qd0, rtol=1e-12,
+                   atol=1e-13, assemble=False)
+    th, om = angles(res), rates(res)
+    e = energy(TRUE, th, om)
+    w1, w2 = om[:, 0], om[:, 1]
+    dissipated = cumulative_simpson(TRUE.c1 * w1**2 + TRUE.c2 * (w2 - w1) ** 2, x=t, initial=0.0)
+    assert dissipated[-1] > 0.1  # J: a real loss, ~18 % of |E(0)|
+    # Simpson's rule on 1 ms steps: error ~3e-10 J here (h^4: 1.3e-8 J on 2.5 ms steps)
+    np.testing.assert_allclose(e[0] - e, dissipated, rtol=0, atol=1e-8)
 
 
 def test_engine_model_state_markers_and_mass_scaling():

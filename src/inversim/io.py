@@ -10,31 +10,51 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
+import uuid
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 
 @contextmanager
-def atomic_path(path: str | Path):
-    """Yield a temporary path beside ``path``; on success rename it to ``path``."""
+def atomic_path(path: str | Path, suffix: str = ".tmp"):
+    """Yield a temporary path beside ``path`` (not yet created), ending in ``suffix`` (for
+    writers that take the format from it); on success rename it to ``path``, on failure
+    remove it.
+
+    The name is unique to the process and the call (two writers of one file never share
+    it), and the file gets the permissions of any new file (the umask's), not the private
+    ones of :func:`tempfile.mkstemp`: results are often read by others on a cluster.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}{suffix}")
     try:
-        yield Path(tmp)
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        tmp.unlink(missing_ok=True)
         raise
+
+
+def atomic_write(path: str | os.PathLike, write: Callable[[Path], Any]) -> Path:
+    """Write a file atomically: ``write(tmp)`` creates it at a temporary path in the same
+    folder (:func:`atomic_path`), which then replaces ``path``; returns ``path``.
+
+    >>> import tempfile
+    >>> target = Path(tempfile.mkdtemp()) / "a.txt"
+    >>> atomic_write(target, lambda tmp: tmp.write_text("hello")).read_text()
+    'hello'
+    """
+    with atomic_path(path) as tmp:
+        write(tmp)
+    return Path(path)
 
 
 def write_text(path: str | Path, text: str) -> Path:
     with atomic_path(path) as tmp:
-        tmp.write_text(text)
+        tmp.write_text(text, encoding="utf-8")
     return Path(path)
 
 

@@ -59,40 +59,60 @@ def wrap_angle(a):
 
 
 class _Interp:
-    """Column-wise interpolant of a sampled signal; NaN outside each column's valid span."""
+    """Column-wise interpolant of a sampled signal; NaN outside each column's valid span.
+
+    The times must not decrease; two equal times mark an event (``inversim run`` writes
+    the state just before and just after each one): each stretch between events is
+    interpolated on its own, so that a spline does not ring across an impact's kink, and
+    a query at an event's time takes the state after it.
+    """
 
     def __init__(self, t, values, kind: str = "cubic"):
-        from scipy.interpolate import CubicSpline
-
         t = np.asarray(t, dtype=float)
         v = np.asarray(values, dtype=float)
         if v.ndim == 1:
             v = v[:, None]
         if v.shape[0] != t.size:
             raise ValueError(f"{t.size} times but {v.shape[0]} rows of values")
-        if t.size > 1 and np.any(np.diff(t) <= 0):
-            raise ValueError("simulation times must be strictly increasing")
         if kind not in ("cubic", "linear"):
             raise ValueError(f"interpolation must be 'cubic' or 'linear', got {kind!r}")
-        self.cols = []
+        dt = np.diff(t)
+        if t.size > 1 and np.any(dt < 0):
+            i = int(np.argmax(dt < 0))
+            raise ValueError(f"simulation times must not decrease; t = {float(t[i]):.9g} s at "
+                             f"row {i} is followed by t = {float(t[i + 1]):.9g} s")
+        cuts = np.nonzero(dt == 0)[0] + 1  # each stretch starts after an event's first row
+        bounds = np.concatenate([[0], cuts, [t.size]])
+        self.width = v.shape[1]
+        self.stretches = [self._columns(t[a:b], v[a:b], kind)
+                          for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b - a >= 2]
+
+    @staticmethod
+    def _columns(t, v, kind):
+        from scipy.interpolate import CubicSpline
+
+        cols = []
         for k in range(v.shape[1]):
             ok = np.isfinite(v[:, k])
             if ok.sum() < 2:
-                self.cols.append(None)
+                cols.append(None)
                 continue
             tk, vk = t[ok], v[ok, k]
             f = CubicSpline(tk, vk) if (kind == "cubic" and ok.sum() >= 4) else None
-            self.cols.append((tk, vk, f))
+            cols.append((tk, vk, f))
+        return cols
 
     def __call__(self, tq) -> np.ndarray:
         tq = np.asarray(tq, dtype=float)
-        out = np.full((tq.size, len(self.cols)), np.nan)
-        for k, c in enumerate(self.cols):
-            if c is None:
-                continue
-            tk, vk, f = c
-            inside = (tq >= tk[0]) & (tq <= tk[-1])
-            out[inside, k] = f(tq[inside]) if f is not None else np.interp(tq[inside], tk, vk)
+        out = np.full((tq.size, self.width), np.nan)
+        for cols in self.stretches:  # in time order: a later stretch wins at an event
+            for k, c in enumerate(cols):
+                if c is None:
+                    continue
+                tk, vk, f = c
+                inside = (tq >= tk[0]) & (tq <= tk[-1])
+                out[inside, k] = f(tq[inside]) if f is not None else np.interp(tq[inside],
+                                                                               tk, vk)
         return out
 
 
@@ -152,7 +172,9 @@ def align_time(
     Parameters
     ----------
     sim_t : array_like, shape (n,)
-        Simulation times, s, strictly increasing.
+        Simulation times, s, non-decreasing; two equal times mark an event (the states
+        just before and after it, as ``inversim run`` writes them), and each stretch
+        between events is interpolated on its own.
     sim_values : array_like, shape (n,) or (n, k)
         Simulated signal(s), interpolated at the shifted measured times.
     meas_t : array_like, shape (m,)

@@ -70,6 +70,7 @@ from inversim.analysis.evaluator import (
     finite_number,
 )
 from inversim.analysis.execution import auto_chunk_size, resolve_workers, run_chunks
+from inversim.io import atomic_write
 from inversim.units import parse_quantity
 
 __all__ = [
@@ -916,29 +917,6 @@ def _raw_from_records(
         metrics = None if err is not None else {k: v for k, v in rec.items() if k not in skip}
         out.append({"run_id": int(rec["run_id"]), "metrics": metrics, "error": err})
     return out
-
-
-def atomic_write(path: str | os.PathLike, write: Callable[[Path], Any]) -> Path:
-    """Write a file atomically: ``write(tmp)`` to a temporary file in the same directory,
-    then :func:`os.replace` it onto ``path``.
-
-    Parameters
-    ----------
-    path
-        Destination.
-    write
-        Called with the temporary path; must create the file there.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _write_json(path: Path, data: Any) -> None:

@@ -19,6 +19,8 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
+from ..io import write_text
+
 
 def cache_dir() -> Path:
     """Folder for generated dispatchers: ``$INVERSIM_CACHE_DIR`` or ``~/.cache/inversim``."""
@@ -75,9 +77,7 @@ def build_dispatcher(
     name = f"_inversim_{label}_{digest}"
     path = cache_dir() / f"{name}.py"
     if not path.exists() or path.read_text() != source:
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(source)
-        os.replace(tmp, path)
+        write_text(path, source)  # atomically: another process may be importing it
     if name in sys.modules:
         return sys.modules[name]
     spec = importlib.util.spec_from_file_location(name, path)

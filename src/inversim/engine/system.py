@@ -476,20 +476,24 @@ class System:
         as events.  Impacts at the normal contact are frictionless.
         """
         names = {e.name: e for e in self.constraints}
+        where = f"friction at {normal!r} (lock {tangential!r})"
         for what, nm in (("normal", normal), ("tangential", tangential)):
             if nm not in names:
-                raise ModelError(f"friction: {what} constraint {nm!r} does not exist")
+                raise ModelError(f"{where}: the {what} constraint {nm!r} does not exist; "
+                                 f"constraints: {', '.join(names) or 'none'}")
         n, t = names[normal], names[tangential]
-        mu = _finite(f"friction at {normal!r}: coefficient", coefficient)
+        mu = _finite(f"{where}: coefficient", coefficient)
         if mu < 0:
-            raise ModelError(f"friction at {normal!r}: coefficient = {mu!r}; it must be >= 0")
+            raise ModelError(f"{where}: coefficient = {mu!r}; it must be >= 0")
         if not n.unilateral:
-            raise ModelError(f"friction: normal constraint {normal!r} must be unilateral")
+            raise ModelError(f"{where}: the normal constraint {normal!r} ({n.kind}) must be "
+                             "unilateral")
         if t.kind != "line_coordinate" or t.unilateral:
-            raise ModelError(f"friction: tangential constraint {tangential!r} must be a "
+            raise ModelError(f"{where}: the tangential constraint {tangential!r} "
+                             f"({'unilateral ' if t.unilateral else ''}{t.kind}) must be a "
                              "bilateral line_coordinate")
         if set(n.bodies) != set(t.bodies):
-            raise ModelError(f"friction: {normal!r} and {tangential!r} must join the same bodies")
+            raise ModelError(f"{where}: {normal!r} and {tangential!r} must join the same bodies")
         n.meta["friction"] = (tangential, mu)
         t.follows = normal
 

@@ -96,13 +96,13 @@ def format_summary(run) -> str:
         f"  max residual           {s['max_residual_position']:.1e} m (before projection "
         f"{s['max_drift_before_projection']:.1e}; the paper: 3e-4 m)",
         "",
-        f"  {'joint':<6} {'peak force':>11} {'at':>8} {'peak tension':>13} {'peak torque':>12}"
-        f" {'at':>8}",
+        f"  {'joint':<6} {'peak force':>11} {'at':>8} {'peak tension':>13} {'at':>8}"
+        f" {'peak torque':>12} {'at':>8}",
     ]
     for j, v in s["joints"].items():
         lines.append(f"  {j:<6} {v['force_peak']:>9.2f} N {v['force_peak_time']:>7.3f}s "
-                     f"{v['tension_peak']:>11.2f} N {v['torque_peak']:>9.4f} Nm "
-                     f"{v['torque_peak_time']:>7.3f}s")
+                     f"{v['tension_peak']:>11.2f} N {v['tension_peak_time']:>7.3f}s "
+                     f"{v['torque_peak']:>9.4f} Nm {v['torque_peak_time']:>7.3f}s")
     c = s["counters"]
     lines.append(f"\n  solver: {c['steps']} steps, {c['rejected_steps']} rejected, "
                  f"{c['rhs_evaluations']} rhs evaluations, {c['events']} events")

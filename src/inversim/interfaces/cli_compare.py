@@ -22,9 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import uuid
 from pathlib import Path
 
 import pandas as pd
@@ -33,6 +31,7 @@ from inversim.analysis.compare import compare, sim_points
 from inversim.analysis.identify import prediction_horizon
 from inversim.analysis.tracks import Calibration, TrackFormatError, assess, read_tracks
 from inversim.interfaces.plots import validation as vplots
+from inversim.io import write_text
 from inversim.units import UnitError, parse_quantity
 
 __all__ = ["register", "build_parser", "run_compare", "main"]
@@ -118,17 +117,6 @@ def _pair_list(text: str, n: int | tuple[int, ...], what: str) -> list[str]:
     if not ok or not all(parts):
         raise CompareError(f"{what}: expected {n} comma-separated values, got {text!r}")
     return parts
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        with open(tmp, "x", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def _read_sim(run_dir: str) -> pd.DataFrame:
@@ -233,9 +221,9 @@ def _run(args) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "errors.csv", res.table.to_csv(index=False))
-    _atomic_write(out / "summary.csv", res.summary.to_csv(index=False))
-    _atomic_write(out / "quality.txt", str(quality) + "\n")
+    write_text(out / "errors.csv", res.table.to_csv(index=False))
+    write_text(out / "summary.csv", res.summary.to_csv(index=False))
+    write_text(out / "quality.txt", str(quality) + "\n")
     summary = {
         "run": str(args.run_dir), "measured": str(args.measured),
         "tracks": {k: v for k, v in tracks.source.items()},
@@ -250,7 +238,7 @@ def _run(args) -> int:
     if threshold is not None:
         summary["prediction_horizon"] = {"threshold_m": threshold,
                                          "horizon_s": {k: v for k, v in horizons.items()}}
-    _atomic_write(out / "summary.json", json.dumps(_clean(summary), indent=2) + "\n")
+    write_text(out / "summary.json", json.dumps(_clean(summary), indent=2) + "\n")
     dpi = args.dpi
     vplots.plot_trajectories(res, every=args.every, path=out / "trajectories.png", dpi=dpi)
     vplots.plot_errors(res, threshold=threshold, path=out / "errors.png", dpi=dpi)

@@ -296,8 +296,9 @@ def _summary(model, result, s, peaks) -> dict:
     for j in JOINTS:
         force, force_t, _ = peaks[(j, "force")]
         torque, torque_t, _ = peaks[(j, "torque")]
+        tension, tension_t, _ = peaks[(j, "tension")]
         joints[j] = {"force_peak": force, "force_peak_time": force_t,
-                     "tension_peak": peaks[(j, "tension")][0],
+                     "tension_peak": tension, "tension_peak_time": tension_t,
                      "torque_peak": torque, "torque_peak_time": torque_t}
     angle = s["body_angle"]
     angle_min, angle_min_t, _ = peaks["body_angle"]

@@ -35,8 +35,6 @@ Example
 from __future__ import annotations
 
 import math
-import os
-import uuid
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -46,6 +44,9 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Ellipse, Patch
+
+from inversim.interfaces.plots._files import save_figure
+from inversim.io import atomic_path
 
 __all__ = [
     "save_figure",
@@ -106,35 +107,6 @@ _LEGEND = dict(fontsize=8.5, framealpha=0.92)
 
 
 # --------------------------------------------------------------------------- infrastructure
-def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150, *,
-                svg: bool = False) -> Path:
-    """Save ``fig`` atomically: a temporary file in the same directory, then ``os.replace``.
-
-    The format follows the suffix (``.png``, ``.svg``, ``.pdf``); with ``svg=True`` an SVG
-    copy is written beside a PNG/PDF.  Returns ``path``.
-    """
-    path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in ("png", "svg", "pdf"):
-        raise ValueError(f"{path}: figures are saved as .png, .svg or .pdf")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not isinstance(fig.canvas, FigureCanvasAgg):
-        FigureCanvasAgg(fig)
-    targets = [(path, fmt)]
-    if svg and fmt != "svg":
-        targets.append((path.with_suffix(".svg"), "svg"))
-    for target, f in targets:
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-        try:
-            extra = {"pil_kwargs": {"compress_level": 3}} if f == "png" else {}
-            fig.savefig(tmp, format=f, dpi=dpi, **extra)
-            os.replace(tmp, target)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-    return path
-
-
 def _figure(width, height, nrows=1, ncols=1, *, left=0.95, right=0.3, top=0.5, bottom=0.55,
             hspace=0.12, wspace=0.3, height_ratios=None, width_ratios=None, **kw):
     """A figure with fixed margins (inches); constrained layout is ~2x slower to draw."""
@@ -1198,12 +1170,6 @@ def animate(run, path, fps: int = 30, *, slowdown: float = 4.0, dpi: int = 90,
         return [*mech.artists(), path_line, title]
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False, cache_frame_data=False)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp.gif")
-    try:
+    with atomic_path(path, suffix=".tmp.gif") as tmp:  # Pillow takes the format from it
         anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path

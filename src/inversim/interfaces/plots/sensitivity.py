@@ -15,7 +15,6 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 import matplotlib
@@ -24,6 +23,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from inversim.interfaces.plots._files import save_figure
 from inversim.units import UNITS
 
 __all__ = [
@@ -40,33 +40,6 @@ __all__ = [
 
 _PREFERRED = {"m": "mm", "rad": "deg", "rad/s": "deg/s", "kg*m^2": "g*cm^2"}
 _BLUE, _ORANGE, _RED, _GREY = "#1f5f9f", "#d9822b", "#c0392b", "#7f7f7f"
-
-
-def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150) -> Path:
-    """Save ``fig`` atomically (temporary file in the same directory, then ``os.replace``).
-
-    Parameters
-    ----------
-    fig
-        The figure.
-    path
-        Destination; the suffix (``.png``, ``.svg``, ``.pdf``) sets the format.
-    dpi
-        Resolution of raster output.
-    """
-    path = Path(path)
-    fmt = path.suffix.lower().lstrip(".")
-    if fmt not in ("png", "svg", "pdf"):
-        raise ValueError(f"{path}: figures are saved as .png, .svg or .pdf")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        fig.savefig(tmp, format=fmt, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _finish(fig: Figure, path: str | os.PathLike | None) -> Figure:

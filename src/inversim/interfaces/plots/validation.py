@@ -19,8 +19,6 @@ Examples
 from __future__ import annotations
 
 import math
-import os
-import uuid
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -34,6 +32,7 @@ from matplotlib.lines import Line2D
 from inversim.analysis.compare import Alignment, Comparison, _Interp
 from inversim.analysis.identify import Identification, prediction_horizon
 from inversim.analysis.tracks import MarkerTracks
+from inversim.interfaces.plots._files import save_figure
 
 __all__ = [
     "save_figure",
@@ -48,22 +47,6 @@ __all__ = [
 _COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2",
            "#17becf", "#7f7f7f", "#bcbd22"]
 _MM = 1e3
-
-
-def save_figure(fig: Figure, path: str | Path, dpi: int = 150) -> Path:
-    """Save ``fig`` atomically (format from the suffix: png, pdf, svg, ...); returns the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # a unique name in the same directory (so the rename is atomic), created with the
-    # ordinary permissions (mkstemp would make it private)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
 
 
 def _figure(figsize=(7.0, 5.0), nrows=1, ncols=1, **kw):
