@@ -343,3 +343,152 @@ def test_cli_compare_user_errors(tmp_path, capsys):
     assert cli_compare.main(base + ["--pixel-to-metre", "0.4 mm", "--search=-0.2,0.1",
                                     "--offset", "search"]) == 0
     assert "searched -0.2..+0.1 s" in capsys.readouterr().out
+
+
+# --------------------------------------------------------------------------------------------
+# input errors before the work
+# --------------------------------------------------------------------------------------------
+
+
+def test_no_overlap_names_both_time_spans():
+    sim = sim_frame(t_end=1.6)
+    tm = np.arange(10, 12, 0.01)
+    meas = MarkerTracks(tm, {"m": tip_world(tm)}, "m")
+    with pytest.raises(ValueError, match=r"marker 'm' -> simulated 'tip': the measured times "
+                                         r"10..11.99 s do not overlap the simulated 0..1.599 "
+                                         r"s; at least 2 samples .*offset=.*--offset"):
+        compare(sim, meas, {"m": "tip"})
+    with pytest.raises(ValueError, match=r"10..11.99 s \(\+ offset \+0.5 s: 10.5..12.49 s\) "
+                                         r"do not overlap"):
+        compare(sim, meas, {"m": "tip"}, offset=0.5)
+    # one sample inside the span is no comparison either
+    with pytest.raises(ValueError, match=r"overlap the simulated 0..1.599 s in 1 sample only"):
+        compare(sim, meas, {"m": "tip"}, offset=-8.4015)  # 10 s -> 1.5985 s
+    ok = compare(sim, meas, {"m": "tip"}, offset=-8.4115)
+    assert ok.summary.iloc[0]["n"] == 2
+
+
+def test_no_overlap_of_an_orientation_and_missing_markers():
+    sim = sim_frame(t_end=1.0)
+    tm = np.arange(0, 1, 0.01)
+    tip = tip_world(tm)
+    gone = np.full_like(tip, np.nan)
+    meas = MarkerTracks(tm, {"m": tip, "lost": gone}, "m")
+    with pytest.raises(ValueError, match=r"marker 'lost' -> simulated 'tip': the measurement "
+                                         r"has no valid"):
+        compare(sim, meas, {"m": "tip", "lost": "tip"})
+    late = MarkerTracks(tm + 5, {"m": tip}, "m")
+    with pytest.raises(ValueError, match=r"orientation 'm->m vs body_angle': the measured "
+                                         r"times 5..5.99 s do not overlap"):
+        compare(sim, late, {}, orientations=[("m", "m", "body")])
+
+
+def test_time_range_and_short_inputs():
+    sim = sim_frame(t_end=1.0)
+    tm = np.arange(0, 1, 0.1)
+    meas = MarkerTracks(tm, {"m": tip_world(tm)}, "m")
+    with pytest.raises(ValueError, match=r"time_range 0.25..0.35 s keeps 1 of the measured "
+                                         r"samples \(0..0.9 s\); at least 2 are needed"):
+        compare(sim, meas, {"m": "tip"}, time_range=(np.float64(0.25), 0.35))
+    with pytest.raises(ValueError, match=r"time_range -inf..-1 s keeps 0"):
+        compare(sim, meas, {"m": "tip"}, time_range=(None, -1.0))
+    with pytest.raises(ValueError, match=r"the simulation has 1 row\(s\); at least 2"):
+        compare(sim.iloc[:1], meas, {"m": "tip"})
+    one = MarkerTracks([0.5], {"m": tip_world(np.array([0.5]))}, "m")
+    with pytest.raises(ValueError, match=r"the measured times 0.5..0.5 s overlap the "
+                                         r"simulated 0..0.999 s in 1 sample only"):
+        compare(sim, one, {"m": "tip"})
+    with pytest.raises(ValueError, match=r"low < high, got \(0.5, 0.5\)$"):
+        align_time(sim["t"], sim["tip_x"], tm, meas["m"][:, 0],
+                   search=(np.float64(0.5), np.float64(0.5)))
+
+
+def cli_files(tmp_path):
+    """A run folder and measured tracks in m (wide layout) of the same motion."""
+    run = tmp_path / "run"
+    run.mkdir()
+    sim_frame(t_end=1.6).to_parquet(run / "timeseries.parquet")
+    tm = np.arange(0, 1.6, 0.01)
+    tip = tip_world(tm)
+
+    def measured(name, t, xy=tip):
+        p = tmp_path / name
+        pd.DataFrame({"t": t, "tip_x": xy[:, 0], "tip_y": xy[:, 1]}).to_csv(p, index=False)
+        return str(p)
+    return run, tm, measured
+
+
+def cli(run, meas, out, *extra):
+    return cli_compare.main([str(run), str(meas), "--unit", "m", "--map", "tip=tip",
+                             "--dpi", "40", "--out", str(out), *extra])
+
+
+def test_cli_out_must_be_a_folder(tmp_path, capsys):
+    run, tm, measured = cli_files(tmp_path)
+    meas = measured("m.csv", tm)
+    taken = tmp_path / "taken.txt"
+    taken.write_text("x")
+    assert cli(run, meas, taken) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"inversim compare: error: --out {taken}: a file of that name "
+                          "exists; give a folder")
+    assert cli(run, meas, taken / "sub") == 2
+    assert f"{taken} is a file, not a folder" in capsys.readouterr().err
+    assert cli(run, meas, tmp_path / "new" / "out") == 0
+    assert (tmp_path / "new" / "out" / "summary.json").exists()
+
+
+def test_cli_no_overlap_is_an_error_and_writes_nothing(tmp_path, capsys):
+    run, tm, measured = cli_files(tmp_path)
+    out = tmp_path / "out"
+    assert cli(run, measured("late.csv", tm + 10), out) == 2
+    err = capsys.readouterr().err
+    assert ("inversim compare: error: marker 'tip' -> simulated 'tip': the measured times "
+            "10..11.59 s do not overlap the simulated 0..1.599 s") in err and "--offset" in err
+    assert not out.exists()
+    assert cli(run, measured("late.csv", tm + 10), out, "--offset", "-10") == 0
+
+
+def test_cli_single_sample_track(tmp_path, capsys):
+    run, tm, measured = cli_files(tmp_path)
+    meas = measured("one.csv", tm[:1], tip_world(tm[:1]))
+    assert cli(run, meas, tmp_path / "out") == 2
+    assert f"{meas}: 1 data row read; a track needs at least 2 samples" in \
+        capsys.readouterr().err
+
+
+def test_cli_simulation_argument_must_be_a_time_series(tmp_path, capsys):
+    run, tm, measured = cli_files(tmp_path)
+    meas = measured("m.csv", tm)
+    out = tmp_path / "out"
+    forms = ("RUN_DIR must be a run folder (`inversim run --out DIR`) or a simulation time "
+             "series: a .parquet or .csv file with a time column 't' and <point>_x, <point>_y "
+             "columns")
+    toml = tmp_path / "parameters.toml"
+    toml.write_text("[design]\ne_x = '120 mm'\n")
+    assert cli(toml, meas, out) == 2
+    assert f"error: {toml} is not a simulation time series; {forms}" in capsys.readouterr().err
+    assert cli(meas, meas, out) == 2
+    assert f"RUN_DIR and MEASURED are the same file, {meas}; {forms}" in \
+        capsys.readouterr().err
+    plain = tmp_path / "plain.csv"
+    np.savetxt(plain, np.column_stack([tm, tip_world(tm)]), delimiter=",")
+    assert cli(plain, meas, out) == 2
+    err = capsys.readouterr().err
+    assert f"{plain} has no time column 't' (its columns: " in err and forms in err
+    nopoints = tmp_path / "angles.csv"
+    pd.DataFrame({"t": tm, "body_angle": tm}).to_csv(nopoints, index=False)
+    assert cli(nopoints, meas, out) == 2
+    assert (f"{nopoints} has no <point>_x, <point>_y columns (its columns: t, body_angle)"
+            in capsys.readouterr().err)
+    broken = tmp_path / "broken.parquet"
+    broken.write_text("not parquet")
+    assert cli(broken, meas, out) == 2
+    assert f"cannot read {broken} as a table (" in capsys.readouterr().err
+    short = tmp_path / "short.csv"
+    sim_frame(t_end=0.001).to_csv(short, index=False)
+    assert cli(short, meas, out) == 2
+    assert f"{short} has 1 row(s); a time series needs at least 2" in capsys.readouterr().err
+    assert not out.exists()
+    # a run's time series given as a file is fine
+    assert cli(run / "timeseries.parquet", meas, out) == 0

@@ -82,3 +82,59 @@ def test_peak_force_sensitivity_does_not_depend_on_the_output_step():
         down = coarse({p: p0 * (1 - d)})["toe_force_peak"]
         central = (up - down) / (2 * d * y0)
         assert rows["coarse"][p]["sensitivity"] == pytest.approx(central, rel=2e-2), p
+
+
+def test_failed_simulation_is_a_failed_run(evaluator, monkeypatch):
+    # a run whose simulation fails must not hand its partial-run metrics to the statistics
+    import inversim.analysis.metrics as metrics_module
+
+    real = metrics_module.run_inversion
+
+    def failing(params):
+        run = real(params)
+        if params["chain_speed"] > 0.5:
+            run.result.status = "failed"
+            run.result.message = "the mode could not be made consistent at t = 0.49 s"
+        return run
+
+    monkeypatch.setattr(metrics_module, "run_inversion", failing)
+    with pytest.raises(metrics_module.SimulationFailed, match="made consistent at t = 0.49 s"):
+        evaluator({"chain_speed": 0.52})
+    res = run_sweep(evaluator, Grid({"chain_speed": [0.45, 0.52]}), workers=1, progress=False)
+    table = res.table
+    assert list(table["ok"]) == [True, False]
+    assert table.loc[1, "error"] == (
+        "SimulationFailed: the simulation failed: the mode could not be made consistent at "
+        "t = 0.49 s"
+    )
+    assert np.isnan(table.loc[1, "peak_chain_force"]) and res.n_failed == 1
+
+
+def test_declared_metrics_checks_and_names(evaluator):
+    from inversim.analysis.sensitivity import morris
+    from inversim.analysis.sweep import parse_vary
+
+    metrics = evaluator({})
+    kinds = {bool: "bool", str: "str", float: "float"}
+    assert {k: kinds[type(v)] for k, v in metrics.items()} == evaluator.metric_kinds
+    assert set(evaluator.metric_undefined) <= set(evaluator.metric_kinds)
+    with pytest.raises(ValueError, match="link_length d1 = 1 mm cannot reach"):
+        evaluator.check({"link_length": 0.001})
+    evaluator.check({"link_length": 0.100})
+    with pytest.raises(ValueError, match="all 2 designs fail the model's checks, so nothing"):
+        run_sweep(evaluator, Grid({"chain_speed": [0.4, 0.5]}), workers=1, progress=False,
+                  base={"link_length": 0.001})
+    with pytest.raises(ValueError, match="unknown metric 'foo'; numeric metrics: slide_time"):
+        morris(evaluator, {"e_x": (0.10, 0.13)}, metrics=["foo"], progress=False)
+    with pytest.raises(ValueError) as info:
+        local_sensitivity(evaluator, ["integrator"])
+    assert str(info.value) == (
+        "integrator is not a numeric parameter (its value is 'tsit5') and cannot be a "
+        "sensitivity parameter"
+    )
+    with pytest.raises(ValueError, match="integrator is not a numeric parameter"):
+        parse_vary("integrator=dopri5", evaluator)
+    with pytest.raises(ValueError) as info:
+        parse_vary("e_q=1:2:3", evaluator)
+    msg = str(info.value)  # suggestions, not the 62 names
+    assert msg.startswith("unknown parameter 'e_q'") and "e_x" in msg and "trolley_mass" not in msg

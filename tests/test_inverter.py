@@ -5,6 +5,7 @@ results, reproducibility from the written parameters, and every bad-input messag
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -288,9 +289,53 @@ def test_written_parameters_reproduce_the_run(tmp_path, default_run):
 
 
 @pytest.mark.parametrize("overrides,message", [
-    ({"track_semi_axis_z": 0.1}, r"unknown parameter 'track_semi_axis_z'"),
-    ({"e_x": "111 kg"}, r"track_semi_axis_x: unit 'kg' measures kg, but 'm'"),
-    ({"v_g": "fast"}, r"chain_speed: cannot read 'fast' as a quantity"),
+    ({"track_semi_axis_z": 0.1}, r"unknown parameter 'track_semi_axis_z'; did you mean "
+                                 r"track_semi_axis_y \(e_y\), track_semi_axis_x \(e_x\)\?"),
+    ({"e_x": "111 kg"}, r"track_semi_axis_x \(e_x\) = '111 kg': kg is a mass unit; give a "
+                        r"length, e.g. '111 mm'$"),
+    ({"mu": "5 kg"}, r"friction_coefficient \(mu\) = '5 kg': kg is a mass unit; give a pure "
+                     r"number, e.g. '0.5'$"),
+    ({"e_x": "111 furlong"}, r"e_x\) = '111 furlong': unknown unit 'furlong'; units of "
+                             r"length: m, mm, cm, km$"),
+    ({"e_x": True}, r"e_x\) = True \(bool\) is not a number or a quantity; write a length"),
+    ({"v_g": "fast"}, r"chain_speed \(v_g\) = 'fast' is not a number with a unit; write a "
+                      r"speed, e.g. '0.457 m/s'$"),
+    ({"h0": "dynamic"}, r"initial_pallet_stroke \(h0\) = 'dynamic' is not a number with a "
+                        r"unit; write a length, e.g. '1 mm', or 'static'$"),
+    # a bare number is SI: an angle past 2 pi was meant in degrees; a bound failed by a bare
+    # number says how it was read, and so do the checks of several parameters
+    ({"phi": 37}, r"^hip_angle \(phi\) = 37 has no unit and would be 37 rad \(2120 deg\); "
+                  r"write '37 deg' or a value in rad$"),
+    ({"phi": "-7"}, r"hip_angle \(phi\) = -7 has no unit and would be -7 rad \(-401.1 deg\)"),
+    ({"chain_start_x": "20"}, r"chain_start_x \(P_gX0\) = 20000 mm; it must be <= 0 mm "
+                              r"\(.*\); P_gX0 = 20 has no unit and is read as 20 m \(a bare "
+                              r"number is SI\); write '20 mm' if mm was meant$"),
+    ({"e_x": "111"}, r"cannot reach the chain in the turn: .*; e_x = 111 has no unit and is "
+                     r"read as 111 m \(a bare number is SI\); write '111 mm' if mm was meant$"),
+    # parameters valid alone but not together
+    ({"e_x": "120 mm", "track_semi_axis_x": "100 mm"},
+     r"track_semi_axis_x \(e_x\) is given twice, as e_x = '120 mm' and as "
+     r"track_semi_axis_x = '100 mm'; give it once"),
+    ({"toe_angle_min": "90 deg", "toe_angle_max": "10 deg"},
+     r"^toe_angle_min = 90 deg must be < toe_angle_max = 10 deg"),
+    ({"knee_angle_min": "1", "knee_angle_max": "0.5"},
+     r"knee_angle_min = 57.29.* deg must be < knee_angle_max = 28.64.* deg .*; "
+     r"knee_angle_min = 1 has no unit and is read as 1 rad .*; knee_angle_max = 0.5 has no "),
+    ({"phi1": "-30 deg"}, r"^the initial toe_angle \(phi1\) = -30 deg is outside its limits, "
+                          r"toe_angle_min = 0 deg to toe_angle_max = 180 deg$"),
+    ({"hip_joint_angle": "160 deg"}, r"hip_joint_angle \(phi4\) = 160 deg is outside its "
+                                     r"limits, hip_joint_angle_min = -90 deg to"),
+    ({"h0": "-1 m"}, r"^the pallet spring would start at a length of -860 mm "
+                     r"\(spring_nominal_length h_o = 140 mm plus initial_pallet_stroke h0 = "
+                     r"-1000 mm\); it must be > 0"),
+    ({"h_o": "1 mm"}, r"start at a length of -9.921 mm \(spring_nominal_length h_o = 1 mm plus "
+                      r"initial_pallet_stroke h0 = -10.92 mm, the static sag of 5.21 kg on "
+                      r"k_p = 4.68 kN/m\)"),
+    ({"t_end": "1e9 s"}, r"^duration \(t_end\) = 1000000000 s with output_step \(dt\) = 2 ms "
+                         r"gives 5e\+11 output points, more than 1e\+06"),
+    ({"dt": "1e-9 s"}, r"output_step \(dt\) = 1e-06 ms gives 1.6e\+09 output points"),
+    ({"dt": "5 s"}, r"^output_step \(dt\) = 5000 ms is longer than duration \(t_end\) = "
+                    r"1.6 s; it must be <= duration$"),
     ({"body_mass": -1.6}, r"body_mass \(m\) = -1.6 kg; it must be > 0 kg"),
     ({"k_p": 0}, r"pallet_spring_stiffness \(k_p\) = 0 kN/m; it must be > 0"),
     ({"d2": "100 mm", "d3": "200 mm"}, r"roller span d2 \+ d3 = 300 mm does not fit the turn"),
@@ -302,6 +347,47 @@ def test_written_parameters_reproduce_the_run(tmp_path, default_run):
 def test_bad_input_messages(overrides, message):
     with pytest.raises(ParameterError, match=message):
         run_inversion(overrides)
+
+
+@pytest.mark.parametrize("typo,suggested", [
+    ("e_xx", "track_semi_axis_x (e_x)"), ("ex", "track_semi_axis_x (e_x)"),
+    ("chain_sped", "chain_speed (v_g)"), ("bodymass", "body_mass (m)"),
+    ("v_G", "chain_speed (v_g)"), ("track_semi_axis_z", "track_semi_axis_x (e_x)"),
+])
+def test_unknown_names_get_near_misses(typo, suggested):
+    with pytest.raises(ParameterError, match=rf"unknown parameter '{typo}'; did you mean ") as e:
+        InverterParameters({typo: 1})
+    hint = str(e.value).split("did you mean ")[1].rstrip("?").split(", ")
+    assert suggested in hint and len(hint) <= 3
+
+
+def test_values_must_be_a_mapping():
+    with pytest.raises(TypeError, match=r"parameter values must be a mapping of names .*"
+                                        r"e.g. \{'e_x': '111 mm'\}, or a ParameterSet; not a "
+                                        r"list"):
+        run_inversion([("e_x", 0.1)])
+
+
+@pytest.mark.parametrize("t_eval,message", [
+    ([], r"t_eval = \[\]: a 1-D sequence of at least one time is required"),
+    ([0.0, 2.0], r"t_eval = \[0. 2.\]: the times must lie in \[0, duration = 1.6 s\]"),
+    ([0.0, 0.5, 0.5], r"the times must be finite and strictly increasing"),
+    ("soon", r"t_eval = 'soon': give the output times in s"),
+])
+def test_bad_t_eval_messages(t_eval, message):
+    with pytest.raises(ParameterError, match=message):
+        run_inversion(t_eval=t_eval)
+
+
+def test_output_grid_ends_at_t_end():
+    # 0.1 s is not a multiple of 0.03 s: t_end is appended, and the "final" values are there
+    run = run_inversion({"duration": "0.1 s", "output_step": "30 ms"})
+    s = run.series
+    grid = s["t"].to_numpy()[~s["at_event"].to_numpy()]
+    np.testing.assert_allclose(grid, [0.0, 0.03, 0.06, 0.09, 0.1], rtol=0, atol=1e-15)
+    assert grid[-1] == 0.1 and s["t"].iloc[-1] == 0.1
+    assert run.summary["final_body_angle_deg"] == pytest.approx(
+        math.degrees(s["body_angle"].iloc[-1]))
 
 
 def test_cli_run_writes_everything(tmp_path, capsys):
@@ -326,6 +412,83 @@ def test_cli_bad_input_exit_code(capsys):
     assert "track_semi_axis_x" in capsys.readouterr().err
     assert main(["params", "--group", "bird"]) == 0
     assert "foot_length" in capsys.readouterr().out
+
+
+def _one_error(capsys, command="run") -> str:
+    err = capsys.readouterr().err
+    assert err.startswith(f"inversim {command}: error: ") and err.count("\n") == 1, err
+    return err
+
+
+@pytest.fixture
+def no_run(monkeypatch):
+    """A run that must not start: the error has to come before it."""
+    import inversim.models.inverter as inverter
+
+    def fail(*args, **kw):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(inverter, "run_inversion", fail)
+
+
+@pytest.mark.parametrize("out,message", [
+    ("", r"--out is empty \(that would write into the current folder\)"),
+    ("afile", r"--out '.*afile': '.*afile' is a file, not a folder"),
+    ("afile/sub", r"--out '.*afile/sub': '.*afile' is a file, not a folder"),
+    ("/proc/inversim", r"--out '/proc/inversim': cannot make the folder \(.+\)"),
+])
+def test_cli_bad_out_fails_before_the_run(tmp_path, capsys, no_run, out, message):
+    (tmp_path / "afile").write_text("not a folder")
+    if out and not out.startswith("/"):
+        out = str(tmp_path / out)
+    assert main(["run", "--no-figures", "--out", out]) == 2
+    assert re.search(message, _one_error(capsys))
+
+
+def test_cli_bad_design_files(tmp_path, capsys, no_run):
+    binary = tmp_path / "design.toml"
+    binary.write_bytes(bytes(range(128, 256)))
+    cases = [
+        ([str(binary)], rf"design file '{binary}' is not a text file \(not UTF-8\)"),
+        ([str(tmp_path)], rf"design file '{tmp_path}' is a folder; give a TOML file"),
+        (["--set", "e_x=111mm", "--set", "e_x=112mm"],
+         r"--set e_x is given twice, as e_x=111mm and as e_x=112mm; give it once"),
+        (["--set", "e_x=111mm", "--set", "track_semi_axis_x=112mm"],
+         r"track_semi_axis_x \(e_x\) is given twice"),
+        (["--set", "phi=37"], r"hip_angle \(phi\) = 37 has no unit and would be 37 rad"),
+        (["--set", "e_x"], r"--set 'e_x': write name=value"),
+    ]
+    for argv, message in cases:
+        assert main(["run", *argv, "--out", str(tmp_path / "out")]) == 2
+        assert re.search(message, _one_error(capsys)), argv
+    assert main(["params", "--set", "e_xx=1"]) == 2
+    assert "did you mean track_semi_axis_x (e_x)?" in _one_error(capsys, "params")
+    assert not (tmp_path / "out").exists()  # no folder made for a run that cannot start
+
+
+def test_cli_params_shows_what_was_set(tmp_path, capsys):
+    design = tmp_path / "d.toml"
+    design.write_text('[design]\ne_y = "150 mm"\nd1 = "100 mm"\n')
+    assert main(["params", str(design), "--set", "e_x=120mm", "--group", "design"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines()}
+    assert re.search(r"120 mm +set by --set ", rows["track_semi_axis_x"])
+    assert re.search(rf"150 mm +set by {re.escape(str(design))} ", rows["track_semi_axis_y"])
+    assert re.search(r"100 mm +paper ", rows["link_length"])  # set, but to the default
+    assert re.search(r"147 mm +paper ", rows["gear_radius"])
+
+
+def test_cli_no_figures_removes_an_earlier_runs_figures(tmp_path, capsys):
+    from inversim.interfaces.plots.inversion import FIGURES
+
+    out = tmp_path / "run"
+    out.mkdir()
+    for name in [*FIGURES, "mine.png"]:
+        (out / name).write_bytes(b"old")
+    assert main(["run", "--set", "duration=0.1s", "--no-figures", "--out", str(out)]) == 0
+    assert "removed 7 figures of an earlier run" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == sorted([
+        "mine.png", "timeseries.parquet", "timeseries.csv", "summary.json", "parameters.toml",
+        "events.txt", "assembly.txt"])
 
 
 @pytest.mark.parametrize("rtol,mu", [(1e-6, 0.5373741330318678), (1e-6, 0.53),

@@ -297,3 +297,146 @@ def test_flock_figures_and_cli(tmp_path, capsys):
     assert any("limit 45 N" in t.get_text() for t in ax.get_legend().get_texts())
     fig = plot_flock_percentiles(res, path=tmp_path / "p.svg")
     assert (tmp_path / "h.png").exists() and (tmp_path / "p.svg").exists()
+
+
+# ---------------------------------------------------------------------------------------------
+# bad input before the runs, failed runs, CLI option names
+
+
+def test_mixture_and_population_reject_bad_input():
+    with pytest.raises(ValueError) as info:
+        SexMixture(proportions=(0.7, 0.7))
+    assert str(info.value) == "sexes: the shares must sum to 1, got 0.7 (female) + 0.7 (male) = 1.4"
+    with pytest.raises(ValueError, match="sexes: label\\(s\\) 'female' given more than once"):
+        SexMixture(labels=("female", "female"))
+    with pytest.raises(ValueError, match="sexes: every component needs a label"):
+        SexMixture(labels=("female", " "))
+    with pytest.raises(ValueError, match="sexes 'male': share must be >= 0, got -0.5"):
+        SexMixture(proportions=(1.5, -0.5))
+    with pytest.raises(ValueError, match="sexes 'male': cv: cannot read 'abc' as a dimensionless"):
+        SexMixture(cvs=(0.08, "abc"))
+    assert SexMixture(proportions=("30%", "70%")).proportions == pytest.approx((0.3, 0.7))
+    for exponent in (-3.0, -0.01, 1.2):
+        with pytest.raises(
+            ValueError, match=f"length_exponent must be in \\[0, 1\\].*got {exponent:g}"
+        ):
+            Population(2.2, 0.08, length_exponent=exponent)
+    with pytest.raises(ValueError, match="body_exponent must be in \\[0, 1\\]"):
+        Population(2.2, 0.08, body_exponent=-1)
+    assert Population(2.2, 0.08, length_exponent=0).scale([3.0])["shank_length"][0] == 0.090
+    with pytest.raises(ValueError) as info:
+        Population(2.2, "abc")
+    assert (
+        str(info.value) == "cv: cannot read 'abc' as a dimensionless number; write e.g. 0.08 or 8%"
+    )
+    with pytest.raises(ValueError, match="seed must be a non-negative integer, got -1"):
+        Population(2.2, 0.08).draw(5, seed=-1)
+    with pytest.raises(ValueError, match="seed must be a non-negative integer"):
+        run_flock(bird_evaluator(), Population(2.2, 0.08), 5, seed=1.5, progress=False)
+
+
+def bird_fails_to_simulate(**kw):
+    """The toy inverter, whose simulation of heavy birds 'fails' with partial numbers."""
+    if kw["body_mass"] > 2.0:
+        return {"hip_force_peak": 4.7e9, "status": "failed", "message": "step size too small"}
+    return bird_model(**kw)
+
+
+def test_failed_simulations_are_failed_birds():
+    units = {k: ("kg" if k.endswith("mass") else "m") for k in BIRD_PARAMETERS}
+    ev = FunctionEvaluator(bird_fails_to_simulate, PAPER_BIRD.as_dict(), units)
+    res = run_flock(
+        ev,
+        Population(2.2, 0.1),
+        60,
+        seed=3,
+        thresholds={"hip_force_peak": 45.0},
+        workers=1,
+        progress=False,
+    )
+    heavy = res.table["body_mass"] > 2.0
+    assert 0 < heavy.sum() < 60 and res.n_failed == heavy.sum()
+    assert not res.table.loc[heavy, "ok"].any() and not res.table.loc[heavy, "clean"].any()
+    assert res.table.loc[heavy, "error"].eq("run status 'failed': step size too small").all()
+    assert res.percentiles.loc["hip_force_peak", "n"] == 60 - heavy.sum()
+    assert res.percentiles.loc["hip_force_peak", "max"] < 100  # no 4.7e9 from a partial run
+    assert res.exceedance.loc[0, "n_evaluated"] == 60 - heavy.sum()
+
+
+def test_flock_cli_errors_name_the_option(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+
+    ev = bird_evaluator()
+    base = ["flock", "--n", "5", "--workers", "1", "--progress", "never", "--no-figures"]
+    weight = ["--mean-weight", "2.2kg", "--cv", "0.08"]
+    cases = [
+        (
+            ["--sex", "female:0.7:1.8kg:0.08", "--sex", "male:0.7:2.1kg:0.08"],
+            "--sex: the shares must sum to 1, got 0.7 (female) + 0.7 (male) = 1.4",
+        ),
+        (
+            ["--sex", "female:0.5:1.8kg:0.08", "--sex", "female:0.5:2.1kg:0.08"],
+            "--sex: label(s) 'female' given more than once",
+        ),
+        (
+            ["--sex", "female:0.5:1.8kg:0.08", "--sex", "male:0.5:2.1m:0.08"],
+            "--sex 'male': mean live weight: unit 'm'",
+        ),
+        ([*weight, "--length-exponent", "-3"], "--length-exponent must be in [0, 1]"),
+        ([*weight, "--seed=-1"], "--seed must be a non-negative integer, got -1"),
+        (
+            ["--mean-weight", "2.2kg", "--cv", "abc"],
+            "--cv: cannot read 'abc' as a dimensionless number; write e.g. 0.08 or 8%",
+        ),
+        (["--mean-weight=-2kg", "--cv", "0.05"], "--mean-weight must be > 0 kg, got -2 kg"),
+        ([*weight, "--length-cv", "0.7"], "--length-cv must be in [0, 0.5), got 0.7"),
+        ([*weight, "--reference-weight", "0kg"], "--reference-weight must be > 0 kg, got 0 kg"),
+        ([*weight, "--threshold", "knee_force=3N"], "unknown or non-numeric metric 'knee_force'"),
+    ]
+    for extra, message in cases:
+        out = tmp_path / "bad"
+        assert main([*base, *extra, "--out", str(out)], evaluator=ev) == 2, extra
+        err = capsys.readouterr().err
+        assert message in err, (extra, err)
+        assert "mean_live_weight" not in err and "Traceback" not in err
+    code = main([*base, *weight, "--metric", "foo", "--out", str(tmp_path / "m")], evaluator=ev)
+    assert code == 2  # the toy declares no metrics: checked against the results
+    assert "--metric: unknown metric(s) foo; numeric metrics: hip_force_peak, reach" in (
+        capsys.readouterr().err
+    )
+    declared = FunctionEvaluator(
+        bird_model, PAPER_BIRD.as_dict(), metric_kinds={"hip_force_peak": "float", "reach": "float"}
+    )
+    code = main(
+        [*base, *weight, "--metric", "foo", "--out", str(tmp_path / "d")], evaluator=declared
+    )
+    assert code == 2 and not (tmp_path / "d").exists()  # declared: refused before any run
+    assert "--metric: unknown metric 'foo'" in capsys.readouterr().err
+
+
+def test_flock_cli_every_bird_failed_exits_non_zero(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+
+    # every bird heavier than the toy's shackle allows (body mass > 2.25 kg)
+    code = main(
+        [
+            "flock",
+            "--n",
+            "6",
+            "--mean-weight",
+            "3.2kg",
+            "--cv",
+            "0.05",
+            "--workers",
+            "1",
+            "--progress",
+            "never",
+            "--out",
+            str(tmp_path / "f"),
+        ],
+        evaluator=bird_evaluator(),
+    )
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "6 birds" in captured.out and "6 runs failed" in captured.out
+    assert "all 6 runs failed" in captured.err

@@ -287,3 +287,183 @@ def test_cli_sensitivity_local_and_global(tmp_path, capsys):
         main(["sensitivity", "--param", "x1=0:1", "--out", str(tmp_path / "x")], evaluator=ev) == 2
     )
     assert "local sensitivity takes --param NAME" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------
+# undefined metrics, failed simulations, checks before the runs
+
+CALLS: list[float] = []
+
+
+def with_event(x1, x2, x3, x4):
+    """'recontact' happens only for x1 > 0.95: its time is NaN in (nearly) every run."""
+    CALLS.append(x1)
+    y = screening(x1, x2, x3, x4)["y"]
+    return {"y": y, "recontact_time": x2 if x1 > 0.95 else math.nan, "status": "ok"}
+
+
+def event_evaluator(**kwargs):
+    ev = FunctionEvaluator(with_event, {f"x{i}": 0.5 for i in range(1, 5)}, **kwargs)
+    ev.metric_undefined = {"recontact_time": "the bird never comes back onto the pallet"}
+    return ev
+
+
+BOUNDS = {f"x{i}": (0.0, 0.9) for i in range(1, 5)}
+
+
+def test_undefined_metric_skipped_with_a_note_by_default():
+    ev = event_evaluator()
+    m = morris(ev, BOUNDS, trajectories=4, seed=1, workers=1, progress=False)
+    assert set(m["metric"]) == {"y"}
+    note = m.attrs["skipped"]["recontact_time"]
+    assert "recontact_time is undefined (NaN) in 20 of 20 finished runs" in note
+    assert "undefined when the bird never comes back onto the pallet" in note
+    assert "only 0 of 4 trajectories are complete" in note and "failed" not in note
+    s = sobol(ev, BOUNDS, 4, seed=1, workers=1, progress=False)
+    assert set(s["metric"]) == {"y"} and "recontact_time" in s.attrs["skipped"]
+
+
+def test_undefined_metric_asked_for_is_an_error_saying_so():
+    ev = event_evaluator()
+    with pytest.raises(ValueError) as info:
+        morris(
+            ev,
+            BOUNDS,
+            trajectories=2,
+            seed=1,
+            metrics=["recontact_time"],
+            workers=1,
+            progress=False,
+        )
+    msg = str(info.value)
+    assert msg.startswith(
+        "morris: metric 'recontact_time' cannot be analysed: recontact_time "
+        "is undefined (NaN) in 10 of 10 finished runs (recontact_time is "
+        "undefined when the bird never comes back onto the pallet)"
+    )
+    assert "runs failed" not in msg and "first error: )" not in msg
+    with pytest.raises(ValueError, match="sobol: metric 'recontact_time' cannot be analysed"):
+        sobol(ev, BOUNDS, 4, seed=1, metrics="recontact_time", workers=1, progress=False)
+
+
+def sim_fails(x1, x2, x3, x4):
+    """A failed simulation returns its status (and partial numbers) instead of raising."""
+    if x1 > 0.9 and x2 > 0.6:
+        return {"y": 4.7e9, "status": "failed", "message": "mode could not be made consistent"}
+    return screening(x1, x2, x3, x4)
+
+
+def test_failed_status_counts_as_a_failed_run():
+    ev = FunctionEvaluator(sim_fails, {f"x{i}": 0.5 for i in range(1, 5)})
+    bounds = {f"x{i}": (0.0, 1.0) for i in range(1, 5)}
+    with pytest.raises(FailedRunsError, match="runs failed.*mode could not be made consistent"):
+        morris(ev, bounds, trajectories=6, seed=1, workers=1, progress=False, on_failure="raise")
+    with pytest.warns(UserWarning, match="trajectories excluded"):
+        df = morris(ev, bounds, trajectories=20, seed=1, workers=1, progress=False)
+    assert df.attrs["n_failed"] > 0 and (df["n_excluded"] > 0).all()
+    assert df["mu_star"].max() < 10  # the partial runs' 4.7e9 is in no elementary effect
+    local = local_sensitivity(ev, ["x1"], base={"x1": 0.899, "x2": 0.7}).iloc[0]
+    assert local["discontinuous"]
+    assert "run failed at x1 = 0.90799: run status 'failed': mode could not" in local["reason"]
+    with pytest.raises(RuntimeError, match="the base run failed: run status 'failed'"):
+        local_sensitivity(ev, ["x3"], base={"x1": 0.95, "x2": 0.7})
+    everything = {"x1": (0.95, 1.0), "x2": (0.7, 1.0)}
+    with pytest.raises(FailedRunsError, match="sobol: all 8 runs failed; first error: run status"):
+        sobol(ev, everything, 2, seed=1, workers=1, progress=False)
+
+
+class ChoiceEvaluator(FunctionEvaluator):
+    """A model with a categorical parameter (like the inverter's integrator)."""
+
+    def parameter_names(self):
+        return [*super().parameter_names(), "integrator"]
+
+    def default(self, name):
+        return "tsit5" if name == "integrator" else super().default(name)
+
+
+def test_metrics_and_parameters_checked_before_running():
+    kinds = {"y": "float", "recontact_time": "float"}
+    ev = event_evaluator(metric_kinds=kinds)
+    CALLS.clear()
+    with pytest.raises(ValueError, match="unknown metric 'yy'; did you mean y\\? numeric metrics"):
+        morris(ev, BOUNDS, trajectories=2, metrics=["yy"], workers=1, progress=False)
+    with pytest.raises(ValueError, match="metric 'status' is not numeric"):
+        sobol(ev, BOUNDS, 4, metrics=["status"], workers=1, progress=False)
+    with pytest.raises(ValueError, match="unknown metric 'z'"):
+        local_sensitivity(ev, ["x1"], metrics=["z"])
+    assert CALLS == []
+    choice = ChoiceEvaluator(screening, {f"x{i}": 0.5 for i in range(1, 5)})
+    expected = (
+        "integrator is not a numeric parameter (its value is 'tsit5') and cannot be a "
+        "sensitivity parameter"
+    )
+    for call in (
+        lambda: local_sensitivity(choice, ["x1", "integrator"]),
+        lambda: morris(choice, {"integrator": (0.0, 1.0)}, progress=False),
+        lambda: default_bounds(choice, ["integrator"]),
+    ):
+        with pytest.raises(ValueError) as info:
+            call()
+        assert str(info.value) == expected
+
+
+def test_cli_sensitivity_notes_and_option_names(tmp_path, capsys):
+    from inversim.interfaces.cli_sweep import main
+
+    ev = event_evaluator()
+    args = ["--workers", "1", "--progress", "never", "--no-figures"]
+    out = tmp_path / "m"
+    code = main(
+        [
+            "sensitivity",
+            "--morris",
+            "--param",
+            "x1=0:0.9",
+            "--param",
+            "x2=0:0.9",
+            "--trajectories",
+            "3",
+            "--out",
+            str(out),
+            *args,
+        ],
+        evaluator=ev,
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "  recontact_time: skipped - recontact_time is undefined (NaN) in 9 of 9" in text
+    assert "  y: x2 mu*=" in text
+    code = main(
+        [
+            "sensitivity",
+            "--morris",
+            "--param",
+            "x1=0:0.9",
+            "--trajectories",
+            "2",
+            "--metric",
+            "recontact_time",
+            "--out",
+            str(tmp_path / "e"),
+            *args,
+        ],
+        evaluator=ev,
+    )
+    assert code == 2
+    assert "recontact_time is undefined (NaN) in 4 of 4" in capsys.readouterr().err
+    for option, value, message in (
+        ("--range-rel", "2", "--range-rel must be in (0, 1), got 2.0"),
+        ("--rel-step", "1.5", "--rel-step of x1 must be in (0, 1), got 1.5"),
+        ("--trajectories", "1", "--trajectories must be an integer >= 2, got 1"),
+        ("--seed", "-1", "--seed must be an integer >= 0, got -1"),
+    ):
+        mode = [] if option == "--rel-step" else ["--morris"]
+        bad = tmp_path / "bad"
+        code = main(
+            ["sensitivity", *mode, "--param", "x1", option, value, "--out", str(bad), *args],
+            evaluator=ev,
+        )
+        assert code == 2
+        assert message in capsys.readouterr().err, option
+        assert not bad.exists()

@@ -251,7 +251,12 @@ def test_parse_vary_forms():
         ("e_x", "NAME=START:STOP:COUNT"),
         ("k_p=gamma(1,2)", "k_p: unknown distribution 'gamma'"),
         ("k_p=normal(4.68kN/m)", "k_p: normal takes"),
-        ("k_p=normal(4.68kN/m, 0kN/m)", "sd must be > 0"),
+        ("k_p=normal(4.68kN/m, 0kN/m)", "the standard deviation must be > 0, got 0kN/m"),
+        (
+            "e_x=normal(111mm,-1mm)",
+            r"e_x: normal\(111mm,-1mm\): the standard deviation must be > 0",
+        ),
+        ("e_x=lognormal(111mm, -5%)", "the coefficient of variation must be > 0, got -5%"),
     ],
 )
 def test_parse_vary_errors_name_the_parameter(text, match):
@@ -487,3 +492,161 @@ def test_cli_without_the_model_evaluator(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "inversim.analysis.metrics.InversionEvaluator" in err and "not available" in err
     assert os.listdir(tmp_path) == []
+
+
+# ---------------------------------------------------------------------------------------------
+# failed simulations, checks before the runs, messages
+
+
+def half_failed(a, b):
+    """A simulation that 'fails' for a > 1 and returns the partial run's huge numbers."""
+    CALLS.append(a)
+    if a > 1.0:
+        return {"y": 4.7e9, "status": "failed", "message": "step size too small at t = 0.49 s"}
+    return {"y": a + b, "event_time": a if a < 0.7 else math.nan, "status": "ok"}
+
+
+def test_failed_status_is_a_failed_run_outside_every_statistic(tmp_path):
+    ev = FunctionEvaluator(half_failed, {"a": 0.0, "b": 0.5})
+    res = run_sweep(
+        ev, Grid({"a": [0.5, 2.0, 1.0]}), workers=1, progress=False, chunk_size=1, out_dir=tmp_path
+    )
+    t = res.table
+    assert list(t["ok"]) == [True, False, True] and res.n_failed == 1
+    assert t.loc[1, "error"] == "run status 'failed': step size too small at t = 0.49 s"
+    assert math.isnan(t.loc[1, "y"])  # the partial run's 4.7e9 is not kept as a value
+    text = res.summary()
+    assert "2 ok, 1 failed" in text and "4.7e+09" not in text
+    assert "step size too small" in text
+    # an undefined value (NaN: the event did not happen) is counted, not hidden
+    assert "(1 of 2 ok runs)" in next(ln for ln in text.splitlines() if "event_time" in ln)
+    (tmp_path / "chunks" / "chunk-000002.parquet").unlink()  # resumed: the same table
+    pd.testing.assert_frame_equal(
+        run_sweep(
+            ev,
+            Grid({"a": [0.5, 2.0, 1.0]}),
+            workers=1,
+            progress=False,
+            chunk_size=1,
+            out_dir=tmp_path,
+        ).table,
+        t,
+    )
+
+
+def test_unknown_parameter_suggests_close_names():
+    names = [
+        f"{part}_{k}"
+        for part in ("body", "foot", "shank", "thigh")
+        for k in ("mass", "length", "angle", "stiffness")
+    ] + ["chain_speed", "chain_start_x"]
+    many = FunctionEvaluator(lambda **kw: 0.0, dict.fromkeys(names, 1.0))
+    with pytest.raises(ValueError) as info:
+        parse_vary("chain_sped=1:2:3", many)
+    msg = str(info.value)  # close names first, not all eighteen
+    assert msg.startswith("unknown parameter 'chain_sped'; did you mean chain_speed")
+    assert "body_mass" not in msg and "thigh" not in msg
+    with pytest.raises(ValueError, match="no close match among the 18 parameters"):
+        parse_vary("zzz=1:2:3", many)
+    with pytest.raises(ValueError, match="valid parameters: e_x, k_p, v_g"):
+        parse_vary("zzz=1:2:3", toy_evaluator())  # a few: listed
+    alias = AliasEvaluator(toy, {"e_x": 0.111, "v_g": 0.457, "k_p": 4680.0})
+    alias.aliases = {"ex": "e_x"}
+    with pytest.raises(ValueError, match=r"did you mean e_x \(ex\)"):
+        parse_set("exx=0.1", alias)
+
+    class Suggesting(FunctionEvaluator):
+        def canonical(self, name):
+            raise ValueError(f"unknown parameter {name!r}; did you mean chain_speed (v_g)?")
+
+    own = Suggesting(toy, {"e_x": 0.111, "v_g": 0.457, "k_p": 4680.0})
+    with pytest.raises(ValueError) as info:
+        parse_set("chain_sped=0.4", own)
+    assert str(info.value) == "unknown parameter 'chain_sped'; did you mean chain_speed (v_g)?"
+
+
+class CheckedToy(FunctionEvaluator):
+    """The toy with a quick design check: a spring softer than 1 kN/m cannot be built."""
+
+    def check(self, overrides):
+        if overrides.get("k_p", 4680.0) < 1000.0:
+            raise ValueError(f"k_p = {overrides['k_p']:g} N/m is too soft")
+
+
+def counted_toy(e_x, v_g, k_p):
+    CALLS.append(e_x)
+    return toy(e_x, v_g, k_p)
+
+
+def checked_toy() -> CheckedToy:
+    return CheckedToy(
+        counted_toy,
+        {"e_x": 0.111, "v_g": 0.457, "k_p": 4680.0},
+        {"e_x": "m", "v_g": "m/s", "k_p": "N/m"},
+        metric_kinds={"peak": "float", "count": "int", "lifted": "bool", "regions": "str"},
+    )
+
+
+def test_designs_checked_before_running():
+    ev = checked_toy()
+    CALLS.clear()
+    with pytest.raises(
+        ValueError,
+        match="all 2 designs fail the model's checks, so nothing was "
+        "run: k_p = 500 N/m is too soft",
+    ):
+        run_sweep(ev, Grid({"e_x": [0.10, 0.11]}), workers=1, progress=False, base={"k_p": 500.0})
+    with pytest.raises(ValueError, match=r"run 0 \(k_p=500\): k_p = 500 N/m is too soft \(and 1 "):
+        run_sweep(ev, Grid({"k_p": [500.0, 600.0]}), workers=1, progress=False)
+    assert CALLS == []
+    res = run_sweep(ev, Grid({"k_p": [500.0, 5000.0]}), workers=1, progress=False)
+    assert res.n_runs == 2 and len(CALLS) == 2  # some designs pass: the sweep runs them all
+
+
+def _cli(args, ev, tmp_out):
+    from inversim.interfaces.cli_sweep import main
+
+    return main(
+        [*args, "--out", str(tmp_out), "--workers", "1", "--progress", "never"], evaluator=ev
+    )
+
+
+def test_cli_sweep_checks_before_running(tmp_path, capsys):
+    ev = checked_toy()
+    CALLS.clear()
+    out = tmp_path / "out"
+    assert _cli(["sweep", "--vary", "e_x=100mm:130mm:3", "--metric", "foo"], ev, out) == 2
+    assert "--metric: unknown metric 'foo'; numeric metrics: peak, count" in capsys.readouterr().err
+    assert _cli(["sweep", "--vary", "e_x=100mm:130mm:3", "--metric", "regions"], ev, out) == 2
+    assert "metric 'regions' is not numeric" in capsys.readouterr().err
+    assert _cli(["sweep", "--set", "k_p=0.5kN/m", "--vary", "v_g=0.4,0.5"], ev, out) == 2
+    assert "all 2 designs fail the model's checks" in capsys.readouterr().err
+    assert _cli(["sweep", "--vary", "e_x=100mm:110mm:2", "--n", "0"], ev, out) == 2
+    assert "--n: the number of samples must be an integer >= 1" in capsys.readouterr().err
+    assert CALLS == [] and not out.exists()  # nothing ran, no empty --out left behind
+
+
+def test_cli_sweep_every_run_failed_exits_non_zero(tmp_path, capsys):
+    code = _cli(["sweep", "--vary", "e_x=126mm:130mm:2"], toy_evaluator(), tmp_path / "o")
+    assert code == 1
+    captured = capsys.readouterr()
+    assert "2 runs (grid e_x[2]): 0 ok, 2 failed" in captured.out
+    assert "impossible geometry" in captured.out
+    assert "all 2 runs failed" in captured.err
+
+
+def test_cli_sweep_refuses_the_output_of_a_run(tmp_path, capsys):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "summary.json").write_text("{}")
+    (run_dir / "timeseries.csv").write_text("t\n0\n")
+    args = ["sweep", "--vary", "e_x=100mm:110mm:2", "--no-figures"]
+    assert _cli(args, toy_evaluator(), run_dir) == 2
+    err = capsys.readouterr().err
+    assert "holds the outputs of an `inversim run` (summary.json, timeseries.csv)" in err
+    assert "--overwrite" in err and sorted(os.listdir(run_dir)) == [
+        "summary.json",
+        "timeseries.csv",
+    ]
+    assert _cli([*args, "--overwrite"], toy_evaluator(), run_dir) == 0
+    assert (run_dir / "results.csv").exists() and (run_dir / "summary.json").exists()

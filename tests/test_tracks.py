@@ -308,6 +308,34 @@ def test_bad_files_give_clear_errors(tmp_path, text, kwargs, match):
         read_tracks(p, **kwargs)
 
 
+def test_repeated_times_are_shown_as_plain_numbers(tmp_path):
+    p = write(tmp_path, "dup.csv", "t,a_x,a_y\n0.0,1,2\n0.0,3,4\n0.5,5,6\n")
+    with pytest.raises(TrackFormatError, match=r"dup.csv: times are not strictly increasing "
+                                               r"at data row 2 \(t=0.0 after t=0.0\)$"):
+        read_tracks(p)
+    with pytest.raises(ValueError, match=r"sample 2 \(t=0.25\) does not follow sample 1 "
+                                         r"\(t=0.5\)$"):
+        MarkerTracks(np.array([0.0, 0.5, 0.25]), {"a": np.zeros((3, 2))})
+
+
+def test_a_single_sample_is_not_a_track(tmp_path):
+    p = write(tmp_path, "one.csv", "t,a_x,a_y\n0.0,1,2\n")
+    with pytest.raises(TrackFormatError, match=r"one.csv: 1 data row read; a track needs at "
+                                               r"least 2 samples"):
+        read_tracks(p)
+
+
+def test_direction_messages_show_plain_numbers():
+    tr = MarkerTracks([0.0, 0.1], {"a": np.zeros((2, 2))}, "m")
+    cal = Calibration.from_scale(1.0, tr, gravity=(np.float64(0.0), np.float64(-1.0)))
+    assert "rotated so gravity (0.0, -1.0) is -y" in cal.description
+    with pytest.raises(ValueError, match=r"got \[1.0, 2.0, 3.0\]$"):
+        Calibration.from_scale(1.0, tr, x_direction=np.array([1.0, 2.0, 3.0]))
+    with pytest.raises(ValueError, match=r"x_direction: the direction \[0.0, 0.0\] is "
+                                         r"undefined"):
+        Calibration.from_scale(1.0, tr, x_direction=(np.float64(0.0), 0.0))
+
+
 def test_missing_file_and_binary(tmp_path):
     with pytest.raises(FileNotFoundError, match="nope.csv"):
         read_tracks(tmp_path / "nope.csv")

@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 import re
 
-__all__ = ["UnitError", "parse_quantity", "convert", "format_quantity", "UNITS"]
+__all__ = ["UnitError", "parse_quantity", "split_quantity", "convert", "format_quantity",
+           "UNITS"]
 
 
 class UnitError(ValueError):
@@ -76,6 +77,19 @@ def convert(value: float, from_unit: str, to_unit: str, *, name: str = "value") 
     return value * f_from / f_to
 
 
+def split_quantity(text: str) -> tuple[float, str] | None:
+    """``(number, unit)`` of a quantity text, the unit normalized (``""`` for a bare
+    number; not checked against :data:`UNITS`), or ``None`` if it is no number with a unit.
+
+    >>> split_quantity("4.68 kN / m"), split_quantity("0.457"), split_quantity("fast")
+    ((4.68, 'kN/m'), (0.457, ''), None)
+    """
+    m = _QUANTITY.match(text)
+    if not m:
+        return None
+    return float(m.group(1)), (m.group(2) or "").strip().replace("·", "*").replace(" ", "")
+
+
 def parse_quantity(value: float | int | str, si_unit: str, *, name: str = "value") -> float:
     """Return ``value`` in the SI unit ``si_unit``.
 
@@ -99,16 +113,14 @@ def parse_quantity(value: float | int | str, si_unit: str, *, name: str = "value
     if isinstance(value, int | float):
         x = float(value)
     elif isinstance(value, str):
-        m = _QUANTITY.match(value)
-        if not m:
+        parts = split_quantity(value)
+        if parts is None:
             raise UnitError(
                 f"{name}: cannot read {value!r} as a quantity; write a number with an optional "
                 f"unit, e.g. '0.1' (in {si_unit}) or '{_example(si_unit)}'"
             )
-        x = float(m.group(1))
-        unit = (m.group(2) or "").strip()
+        x, unit = parts
         if unit:
-            unit = unit.replace("·", "*").replace(" ", "")
             x = convert(x, unit, si_unit, name=name)
     else:
         raise UnitError(f"{name}: {value!r} is not a number or a quantity string")

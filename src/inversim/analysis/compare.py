@@ -19,7 +19,8 @@ Errors
     Position error = measured − simulated (m), its norm is "the" error; orientation error =
     measured − simulated angle wrapped to (−pi, pi] (rad).  The simulation is interpolated
     (cubic spline by default) at the measured times; measured samples outside the simulated
-    time span are not compared.
+    time span are not compared, and a quantity with fewer than 2 samples compared is an
+    error (naming both time spans: the clocks may need an offset).
 
 Examples
 --------
@@ -209,7 +210,7 @@ def align_time(
 
     lo, hi = (float(search[0]), float(search[1]))
     if not hi > lo:
-        raise ValueError(f"search must be (low, high) with low < high, got {search}")
+        raise ValueError(f"search must be (low, high) with low < high, got ({lo:g}, {hi:g})")
     mt = np.asarray(meas_t, dtype=float)
     mv = np.asarray(meas_values, dtype=float)
     if mv.ndim == 1:
@@ -359,6 +360,37 @@ class Comparison:
         return "\n".join(lines)
 
 
+def _span(t) -> str:
+    t = np.asarray(t, dtype=float)
+    return f"{t.min():.6g}..{t.max():.6g} s" if t.size else "no samples"
+
+
+def _check_overlap(name: str, n: int, tm, ok_meas, off: float, ts, ok_sim) -> None:
+    """Refuse a quantity with fewer than 2 compared samples (an RMSE of nothing, or of one
+    sample, is no comparison), naming the measured and the simulated time spans."""
+    if n >= 2:
+        return
+    if not np.any(ok_meas):
+        raise ValueError(f"{name}: the measurement has no valid (finite) samples to compare")
+    if not np.any(ok_sim):
+        raise ValueError(f"{name}: the simulation has no valid (finite) values to compare")
+    tq = tm[ok_meas] + off
+    t_sim = ts[ok_sim]
+    k = int(np.sum((tq >= t_sim.min()) & (tq <= t_sim.max())))
+    shifted = f" (+ offset {off:+g} s: {_span(tq)})" if off else ""
+    overlap = f"overlap the simulated {_span(t_sim)}"
+    if k == 0:
+        overlap = "do not " + overlap
+    elif k == 1:
+        overlap += " in 1 sample only"
+    else:  # inside the span, but the simulation has no values there
+        overlap += f" in {k} samples, {n} of them with simulated values"
+    raise ValueError(
+        f"{name}: the measured times {_span(tm[ok_meas])}{shifted} {overlap}; at least 2 "
+        "samples must be compared: give a time offset added to the measured clock (offset=, "
+        "on the command line --offset SECONDS) or let it be found (offset='search')")
+
+
 def _stats(t, err) -> dict:
     ok = np.isfinite(err)
     n = int(ok.sum())
@@ -443,10 +475,15 @@ def compare(
     if missing:
         raise KeyError(f"simulated point(s) {missing} not in the simulation; it has {points}")
     if time_range is not None:
-        meas = meas.slice(*time_range)
-        if meas.n_frames == 0:
-            raise ValueError(f"no measured samples in time_range {time_range}")
+        kept = meas.slice(*time_range)
+        if kept.n_frames < 2:
+            lo, hi = ("-inf" if v is None else f"{float(v):g}" for v in time_range)
+            raise ValueError(f"time_range {lo}..{hi} s keeps {kept.n_frames} of the measured "
+                             f"samples ({_span(meas.times)}); at least 2 are needed")
+        meas = kept
     ts = sim["t"].to_numpy(float)
+    if ts.size < 2:
+        raise ValueError(f"the simulation has {ts.size} row(s); at least 2 are needed")
     tm = meas.times
 
     alignment = None
@@ -471,6 +508,9 @@ def compare(
         e = m_xy - s_xy
         en = np.hypot(e[:, 0], e[:, 1])
         st = _stats(tm, en)
+        _check_overlap(f"marker {m!r} -> simulated {p!r}", st["n"], tm,
+                       np.isfinite(m_xy[:, 0]), off, ts,
+                       np.isfinite(sim[[f"{p}_x", f"{p}_y"]].to_numpy(float)).all(axis=1))
         ok = np.isfinite(en)
         bias = e[ok].mean(axis=0) if ok.any() else np.full(2, np.nan)
         rows.append({"name": m, "kind": "position", "sim_name": p, "unit": "m", **st,
@@ -512,6 +552,8 @@ def compare(
         if any(r["name"] == name for r in rows):
             raise ValueError(f"quantity {name!r} listed twice")
         st = _stats(tm, err)
+        _check_overlap(f"orientation {name!r}", st["n"], tm, np.isfinite(theta_m), off, ts,
+                       np.ones(ts.size, dtype=bool))
         okk = np.isfinite(err)
         rows.append({"name": name, "kind": "orientation", "sim_name": sim_name, "unit": "rad",
                      **st, "bias_x": math.nan, "bias_y": math.nan,

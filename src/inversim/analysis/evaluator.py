@@ -12,12 +12,19 @@ An evaluator
 * **raises** for a run that cannot be done (impossible geometry, solver failure); the sweep
   machinery records the exception text and carries on;
 * includes a ``"status"`` string in the metrics of every run that finished (``"ok"`` for a
-  normal run).
+  normal run).  A run whose simulation failed must raise, not return its partial metrics; a
+  run that returns ``"status": "failed"`` anyway is recorded as failed by the sweep.
 
 Optional extras that the analysis layer uses when present (``getattr``): ``units`` (mapping
-parameter name -> SI unit, used for axis labels), ``metric_units`` (mapping metric name ->
-SI unit) and ``fingerprint()`` (a JSON-serialisable identity of the model, recorded in a
-sweep's manifest so that a resumed sweep cannot silently mix two models).
+parameter name -> SI unit, used for axis labels and to read the spread of a distribution),
+``metric_units`` (mapping metric name -> SI unit), ``fingerprint()`` (a JSON-serialisable
+identity of the model, recorded in a sweep's manifest so that a resumed sweep cannot silently
+mix two models), ``aliases`` (mapping alias -> parameter name, for suggestions),
+``metric_kinds`` (mapping metric name -> ``"float"``, ``"int"``, ``"bool"`` or ``"str"``:
+requested metrics are checked before any run), ``metric_undefined`` (mapping metric name ->
+when it is NaN, e.g. ``"the bird never comes back onto the pallet"``) and
+``check(overrides)`` (a quick test of a design that raises :class:`ValueError` if it cannot
+be run; a sweep none of whose designs passes it stops before running anything).
 
 Examples
 --------
@@ -31,9 +38,10 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Protocol, runtime_checkable
 
+from inversim.names import suggest_names
 from inversim.units import UNITS, parse_quantity
 
 __all__ = [
@@ -41,9 +49,13 @@ __all__ = [
     "FunctionEvaluator",
     "IshigamiEvaluator",
     "Metrics",
+    "check_design",
+    "check_metrics",
     "check_parameter",
     "evaluator_fingerprint",
+    "evaluator_metric_kinds",
     "evaluator_units",
+    "numeric_default",
 ]
 
 Metrics = Mapping[str, float | int | bool | str]
@@ -114,14 +126,118 @@ def check_parameter(evaluator: Evaluator, name: str) -> str:
     if name in names:
         return name
     canonical = getattr(evaluator, "canonical", None)
+    model_error = None
     if callable(canonical):
         try:
             resolved = canonical(name)
-        except Exception:  # unknown alias: fall through to the error below
-            resolved = None
+        except Exception as exc:  # unknown alias: its message may carry suggestions
+            resolved, model_error = None, str(exc)
         if resolved in names:
             return resolved
-    raise ValueError(f"unknown parameter {name!r}; valid parameters: {', '.join(sorted(names))}")
+    raise ValueError(_unknown_parameter(evaluator, name, names, model_error))
+
+
+def _unknown_parameter(evaluator: Any, name: str, names: list[str], model_error: str | None) -> str:
+    """The message for an unknown parameter: close names rather than a list of all of them
+    (the inverter has 62), with their symbols where the evaluator has aliases; else the
+    model's own message (its canonical() raised), else a short list."""
+    aliases = getattr(evaluator, "aliases", None)
+    aliases = dict(aliases) if isinstance(aliases, Mapping) else {}
+    symbol = {canonical: alias for alias, canonical in aliases.items()}
+    close = []
+    for hit in suggest_names(str(name), [*names, *aliases], n=5):
+        full = aliases.get(hit, hit)  # a symbol suggests its parameter
+        if full not in close:
+            close.append(full)
+    if close:
+        shown = [f"{c} ({symbol[c]})" if c in symbol else c for c in close[:3]]
+        return f"unknown parameter {name!r}; did you mean {', '.join(shown)}?"
+    if model_error:
+        return model_error
+    if len(names) <= 12:
+        return f"unknown parameter {name!r}; valid parameters: {', '.join(sorted(names))}"
+    return (
+        f"unknown parameter {name!r}; no close match among the {len(names)} parameters "
+        f"({', '.join(sorted(names)[:5])}, ...)"
+    )
+
+
+def numeric_default(evaluator: Evaluator, name: str, purpose: str) -> float:
+    """The default of parameter ``name`` as a float; :class:`ValueError` if the parameter is
+    not numeric (a choice such as an integrator), which ``purpose`` (e.g. ``"a sensitivity
+    parameter"``) needs."""
+    value = evaluator.default(name)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} is not a numeric parameter (its value is {value!r}) and cannot be {purpose}"
+        ) from None
+
+
+def evaluator_metric_kinds(evaluator: Any) -> dict[str, str] | None:
+    """The metrics an evaluator declares (``metric_kinds``: name -> ``"float"``, ``"int"``,
+    ``"bool"`` or ``"str"``), or ``None`` when it does not declare them."""
+    kinds = getattr(evaluator, "metric_kinds", None)
+    if callable(kinds):
+        kinds = kinds()
+    if not isinstance(kinds, Mapping) or not kinds:
+        return None
+    return {str(k): str(v) for k, v in kinds.items()}
+
+
+def check_metrics(
+    evaluator: Any, metrics: str | Sequence[str] | None, numeric: bool = True
+) -> list[str] | None:
+    """Check requested metric names before any run, against the evaluator's ``metric_kinds``.
+
+    Parameters
+    ----------
+    evaluator
+        The model.
+    metrics
+        Requested metric name(s), or ``None`` (all).
+    numeric
+        Whether the metrics must be numeric (float or int).
+
+    Returns
+    -------
+    list of str or None
+        The names (``None`` for ``None``).  An evaluator that declares no metrics is not
+        checked here; the analysis checks the names against the results instead.
+
+    Raises
+    ------
+    ValueError
+        An unknown (or, with ``numeric``, non-numeric) metric, listing the valid ones.
+    """
+    if metrics is None:
+        return None
+    names = [metrics] if isinstance(metrics, str) else [str(m) for m in metrics]
+    kinds = evaluator_metric_kinds(evaluator)
+    if kinds is None:
+        return names
+    valid = [m for m, k in kinds.items() if k in ("float", "int")] if numeric else list(kinds)
+    what = "numeric metrics" if numeric else "metrics"
+    for m in names:
+        if m in valid:
+            continue
+        if m in kinds:
+            raise ValueError(
+                f"metric {m!r} is not numeric ({kinds[m]}); {what}: {', '.join(valid)}"
+            )
+        close = suggest_names(m, valid)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        raise ValueError(f"unknown metric {m!r}; {hint}{what}: {', '.join(valid)}")
+    return names
+
+
+def check_design(evaluator: Any, overrides: Mapping[str, float]) -> None:
+    """Run the evaluator's optional quick ``check(overrides)`` of a design (no-op without one);
+    it raises :class:`ValueError` for a design that cannot be run."""
+    check = getattr(evaluator, "check", None)
+    if callable(check):
+        check(dict(overrides))
 
 
 def evaluator_units(evaluator: Any) -> dict[str, str]:
@@ -184,6 +300,9 @@ class FunctionEvaluator:
         dimensionless.
     metric_units
         Optional SI unit of each metric, used only for labels.
+    metric_kinds
+        Optional kind of each metric the function returns (``"float"``, ``"int"``,
+        ``"bool"``, ``"str"``); with it requested metric names are checked before any run.
 
     Examples
     --------
@@ -202,6 +321,7 @@ class FunctionEvaluator:
         defaults: Mapping[str, float],
         units: Mapping[str, str] | None = None,
         metric_units: Mapping[str, str] | None = None,
+        metric_kinds: Mapping[str, str] | None = None,
     ) -> None:
         if not callable(func):
             raise TypeError(f"func must be callable, not {type(func).__name__}")
@@ -223,6 +343,13 @@ class FunctionEvaluator:
                 )
         self.units = {n: units.get(n, "1") for n in self.defaults}
         self.metric_units = dict(metric_units or {})
+        kinds = dict(metric_kinds or {})
+        bad = {k: v for k, v in kinds.items() if v not in ("float", "int", "bool", "str")}
+        if bad:
+            raise ValueError(f"metric_kinds: {bad}; a kind is 'float', 'int', 'bool' or 'str'")
+        if kinds:
+            kinds.setdefault("status", "str")
+        self.metric_kinds = kinds
 
     def parameter_names(self) -> list[str]:
         """Names of all parameters, in the order of ``defaults``."""
@@ -295,6 +422,7 @@ class IshigamiEvaluator:
         self.a = float(a)
         self.b = float(b)
         self.units = {n: "1" for n in self.names}
+        self.metric_kinds = {"y": "float", "status": "str"}
 
     def parameter_names(self) -> list[str]:
         """``["x1", "x2", "x3"]``."""

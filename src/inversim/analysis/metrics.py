@@ -7,7 +7,9 @@ its documented name or the paper's symbol.
 
 Metrics (SI; times in s, forces in N, torques in N m, angles in deg where the name says so):
 
-* ``status`` -- ``"ok"`` for a run that reached the end, else the engine's status;
+* ``status`` -- ``"ok"`` for a run that reached the end, else the engine's status
+  (``"terminated"``); a simulation that failed raises :class:`SimulationFailed` with the
+  engine's message instead of returning the metrics of its partial run;
 * ``clean_inversion`` -- reached the end, the body lifted off, and its final orientation is
   within ``clean_tolerance_deg`` (default 30 deg) of hanging head down (-90 deg);
 * ``slide_time``, ``lift_off_time``, ``recontact_time`` (NaN if it did not happen);
@@ -28,11 +30,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..models.inverter import JOINTS, InverterParameters, run_inversion
+from ..models.inverter import JOINTS, InverterParameters, build_inverter, run_inversion
 from ..models.inverter_parameters import INVERTER_PARAMETERS
 from ..models.parameters import ParameterError, ParameterSet
 
-__all__ = ["InversionEvaluator", "inversion_metrics"]
+__all__ = ["InversionEvaluator", "SimulationFailed", "inversion_metrics"]
 
 METRIC_UNITS = {
     "slide_time": "s", "lift_off_time": "s", "recontact_time": "s",
@@ -43,6 +45,25 @@ METRIC_UNITS = {
     **{f"{j}_force_peak": "N" for j in JOINTS}, **{f"{j}_tension_peak": "N" for j in JOINTS},
     **{f"{j}_torque_peak": "N*m" for j in JOINTS},
 }
+
+# every metric of inversion_metrics, so that requested names are checked before any run
+METRIC_KINDS = {
+    "status": "str", "recontact": "bool", "legs_stretched": "bool", "clean_inversion": "bool",
+    **{m: "float" for m in METRIC_UNITS},
+}
+
+# when an event time is NaN: reported instead of a bare "not finite" in the analyses
+METRIC_UNDEFINED = {
+    "slide_time": "the pallet's stop never lets the trolley slide",
+    "lift_off_time": "the body never lifts off the pallet",
+    "recontact_time": "the bird never comes back onto the pallet",
+    "legs_stretched_time": "the legs never stretch (99 % of their length) while the body is free",
+}
+
+
+class SimulationFailed(RuntimeError):
+    """The simulation of a run failed (engine status ``"failed"``); the message is the
+    engine's.  Its partial-run metrics are not returned: the sweep records the run as failed."""
 
 
 def _nan(x):
@@ -102,6 +123,8 @@ class InversionEvaluator:
     """
 
     metric_units = METRIC_UNITS
+    metric_kinds = METRIC_KINDS
+    metric_undefined = METRIC_UNDEFINED
 
     def __init__(self, base: Mapping[str, Any] | None = None, design_file: str | Path | None = None,
                  clean_tolerance_deg: float = 30.0):
@@ -125,8 +148,20 @@ class InversionEvaluator:
     def parameter_names(self) -> list[str]:
         return [p.name for p in INVERTER_PARAMETERS]
 
+    @property
+    def aliases(self) -> dict[str, str]:
+        """The paper's symbols: ``{symbol: parameter name}``."""
+        return dict(self._params.aliases)
+
     def canonical(self, name: str) -> str:
         return self._params.resolve_name(name)
+
+    def check(self, overrides: Mapping[str, Any]) -> None:
+        """Check a design without running it: the parameter values and the geometry checks
+        of building the model (~10 ms); raises :class:`~inversim.models.parameters.ParameterError`
+        (a ``ValueError``) naming the parameters.  The initial assembly and the simulation
+        are not tried."""
+        build_inverter(self._params.updated(dict(overrides)))
 
     def to_si(self, name: str, value) -> float:
         try:
@@ -152,6 +187,8 @@ class InversionEvaluator:
     def __call__(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
         params = self._params.updated(dict(overrides))
         run = run_inversion(params)
+        if not run.result.success:
+            raise SimulationFailed(f"the simulation failed: {run.result.message}")
         return inversion_metrics(run, self.clean_tolerance_deg)
 
     def __getstate__(self):

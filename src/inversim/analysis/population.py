@@ -16,10 +16,14 @@ With live weight ``W`` and the reference weight ``W_ref``, ``s = W / W_ref``:
 * leg segment lengths (``foot_length``, ``shank_length``, ``thigh_length``):
   ``ℓ = ℓ_ref · s^length_exponent``, default exponent 0.4 -- shank length of broilers scales
   with body weight to the power of about 0.4 between 2 and 10 weeks of age (Cock, Genetics
-  Research; see the project's ``shared/data/broiler-population.md``);
+  Research; see the project's ``shared/data/broiler-population.md``).  The exponent must lie
+  in [0, 1]: 0 gives every bird the reference legs, 1/3 is geometric similarity; a negative
+  one would give heavier birds shorter legs, and above 1 a segment's cross-section
+  (mass / length at constant density, ``~ s^(1 - exponent)``) would shrink as birds grow;
 * body dimensions (``body_half_height`` η, ``body_half_length`` λ, and ``hip_to_centre``
   ℓ4, which lies inside the body): ``s^(1/3)``, i.e. **isometric** (geometric similarity at
   constant density).  No allometric data for these were found; isometry is an assumption.
+  ``body_exponent`` takes the same range [0, 1].
 
 Optionally every length gets an extra, independent individual factor (log-normal, mean 1,
 coefficient of variation ``length_cv``) for the variation of shape at equal weight.
@@ -64,9 +68,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from inversim.analysis.evaluator import Evaluator, check_parameter, evaluator_units
+from inversim.analysis.evaluator import (
+    Evaluator,
+    check_parameter,
+    evaluator_metric_kinds,
+    evaluator_units,
+)
 from inversim.analysis.sweep import ListSpec, SweepResult, atomic_write, run_sweep
-from inversim.units import UNITS, parse_quantity
+from inversim.units import UNITS, UnitError, parse_quantity
 
 __all__ = [
     "BirdReference",
@@ -132,6 +141,16 @@ def _quantity(value: Any, unit: str, name: str) -> float:
     return float(parse_quantity(value, unit, name=name))
 
 
+def _fraction(value: Any, name: str, example: str) -> float:
+    """A dimensionless number (``0.08`` or ``"8%"``), with an example that fits ``name``."""
+    try:
+        return float(parse_quantity(value, "1", name=name))
+    except UnitError:
+        raise ValueError(
+            f"{name}: cannot read {value!r} as a dimensionless number; write e.g. {example}"
+        ) from None
+
+
 @dataclass(frozen=True)
 class SexMixture:
     """A two- (or more-) component live-weight mixture, e.g. a mixed-sex flock.
@@ -139,13 +158,13 @@ class SexMixture:
     Parameters
     ----------
     proportions
-        Share of each component (normalised to sum 1).
+        Share of each component (``0.5`` or ``"50%"``); the shares must sum to 1.
     means
         Mean live weight of each component (kg, or text such as ``"2.1kg"``).
     cvs
         Coefficient of variation of each component (``0.08`` or ``"8%"``).
     labels
-        Names of the components (default ``("female", "male")``).
+        Names of the components (default ``("female", "male")``), non-empty and distinct.
     """
 
     proportions: tuple[float, ...] = (0.5, 0.5)
@@ -159,18 +178,34 @@ class SexMixture:
             raise ValueError(
                 "sexes: proportions, means, cvs and labels must have the same length >= 1"
             )
-        props = [_quantity(p, "1", "sexes proportion") for p in self.proportions]
-        if any(p < 0 for p in props) or sum(props) <= 0:
-            raise ValueError(f"sexes: proportions must be >= 0 with a positive sum, got {props}")
-        means = [_quantity(m, "kg", "sexes mean") for m in self.means]
-        cvs = [_quantity(c, "1", "sexes cv") for c in self.cvs]
-        for m, c in zip(means, cvs, strict=True):
-            _check_weight(m, c)
+        labels = tuple(str(x).strip() for x in self.labels)
+        if not all(labels):
+            raise ValueError(f"sexes: every component needs a label (e.g. female), got {labels}")
+        repeated = sorted({x for x in labels if labels.count(x) > 1})
+        if repeated:
+            raise ValueError(
+                f"sexes: label(s) {', '.join(map(repr, repeated))} given more than once; "
+                f"each component needs its own label"
+            )
+        props, means, cvs = [], [], []
+        for label, p, m, c in zip(labels, self.proportions, self.means, self.cvs, strict=True):
+            what = f"sexes {label!r}:"
+            share = _fraction(p, f"{what} share", "0.5 or 50%")
+            if share < 0:
+                raise ValueError(f"{what} share must be >= 0, got {share:g}")
+            props.append(share)
+            means.append(_quantity(m, "kg", f"{what} mean live weight"))
+            cvs.append(_fraction(c, f"{what} cv", "0.08 or 8%"))
+            _check_weight(means[-1], cvs[-1], f"{what} mean live weight", f"{what} cv")
         total = sum(props)
+        # shares that do not add up are a typo more often than a wish to be normalised
+        if not math.isclose(total, 1.0, rel_tol=0.0, abs_tol=1e-6):
+            terms = " + ".join(f"{p:g} ({x})" for p, x in zip(props, labels, strict=True))
+            raise ValueError(f"sexes: the shares must sum to 1, got {terms} = {total:g}")
         object.__setattr__(self, "proportions", tuple(p / total for p in props))
         object.__setattr__(self, "means", tuple(means))
         object.__setattr__(self, "cvs", tuple(cvs))
-        object.__setattr__(self, "labels", tuple(str(x) for x in self.labels))
+        object.__setattr__(self, "labels", labels)
 
     @property
     def mean(self) -> float:
@@ -178,11 +213,20 @@ class SexMixture:
         return float(sum(p * m for p, m in zip(self.proportions, self.means, strict=True)))
 
 
-def _check_weight(mean: float, cv: float) -> None:
+def _check_weight(
+    mean: float, cv: float, mean_name: str = "mean_live_weight", cv_name: str = "cv"
+) -> None:
     if not mean > 0:
-        raise ValueError(f"mean_live_weight must be > 0 kg, got {mean}")
+        raise ValueError(f"{mean_name} must be > 0 kg, got {mean:g} kg")
     if not 0 <= cv < 0.25:
-        raise ValueError(f"cv must be in [0, 0.25) (flocks: 0.05-0.10), got {cv}")
+        raise ValueError(f"{cv_name} must be in [0, 0.25) (flocks: 0.05-0.10), got {cv:g}")
+
+
+def _check_seed(seed: Any) -> None:
+    if seed is not None and (
+        isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+    ):
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
 
 
 @dataclass(frozen=True)
@@ -198,11 +242,13 @@ class Population:
     sexes
         A :class:`SexMixture` (or a mapping with its fields) for a mixed flock.
     length_exponent
-        Exponent of the leg-segment lengths against weight (default 0.4, Cock).
+        Exponent of the leg-segment lengths against weight (default 0.4, Cock), in [0, 1]
+        (see the module docstring).
     body_exponent
-        Exponent of the body dimensions η, λ and hip-to-centre (default 1/3, isometric).
+        Exponent of the body dimensions η, λ and hip-to-centre (default 1/3, isometric), in
+        [0, 1].
     length_cv
-        Extra individual coefficient of variation of every length (default 0).
+        Extra individual coefficient of variation of every length (default 0), in [0, 0.5).
     reference
         The reference bird (default :data:`PAPER_BIRD`).
     reference_weight
@@ -239,16 +285,22 @@ class Population:
             if self.mean_live_weight is None or self.cv is None:
                 raise ValueError("mean_live_weight and cv are required (or give sexes)")
             w = _quantity(self.mean_live_weight, "kg", "mean_live_weight")
-            c = _quantity(self.cv, "1", "cv")
+            c = _fraction(self.cv, "cv", "0.08 or 8%")
             _check_weight(w, c)
             object.__setattr__(self, "mean_live_weight", w)
             object.__setattr__(self, "cv", c)
         for name in ("length_exponent", "body_exponent"):
-            v = _quantity(getattr(self, name), "1", name)
+            v = _fraction(getattr(self, name), name, "0.4")
+            if not 0 <= v <= 1:
+                raise ValueError(
+                    f"{name} must be in [0, 1] (0: lengths independent of weight, 1/3: "
+                    f"geometric similarity; outside, heavier birds would get shorter or "
+                    f"ever thinner segments), got {v:g}"
+                )
             object.__setattr__(self, name, v)
-        lcv = _quantity(self.length_cv, "1", "length_cv")
+        lcv = _fraction(self.length_cv, "length_cv", "0.03 or 3%")
         if not 0 <= lcv < 0.5:
-            raise ValueError(f"length_cv must be in [0, 0.5), got {lcv}")
+            raise ValueError(f"length_cv must be in [0, 0.5), got {lcv:g}")
         object.__setattr__(self, "length_cv", lcv)
         if not isinstance(self.reference, BirdReference):
             raise ValueError(f"reference must be a BirdReference, got {self.reference!r}")
@@ -258,7 +310,7 @@ class Population:
             else _quantity(self.reference_weight, "kg", "reference_weight")
         )
         if not wref > 0:
-            raise ValueError(f"reference_weight must be > 0 kg, got {wref}")
+            raise ValueError(f"reference_weight must be > 0 kg, got {wref:g} kg")
         object.__setattr__(self, "reference_weight", wref)
 
     @property
@@ -301,7 +353,8 @@ class Population:
         n
             Number of birds, >= 1.
         seed
-            Seed of :func:`numpy.random.default_rng`; the same seed gives the same birds.
+            Seed of :func:`numpy.random.default_rng` (a non-negative integer, or ``None``);
+            the same seed gives the same birds.
 
         Returns
         -------
@@ -311,6 +364,7 @@ class Population:
         """
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"n: the number of birds must be an integer >= 1 (got {n!r})")
+        _check_seed(seed)
         rng = np.random.default_rng(seed)
         n = int(n)
         if self.sexes is None:
@@ -432,7 +486,7 @@ class FlockResult:
         Per threshold: ``metric, limit, n_evaluated, n_over, fraction_over`` (over the birds
         whose run finished with a finite value).
     n_failed : int
-        Runs that raised.
+        Runs that failed (raised, or their simulation failed).
     fraction_not_clean : float
         Share of all birds that did not invert cleanly: the run failed, ``status != "ok"``,
         or the evaluator's ``clean_inversion`` metric is false.
@@ -561,7 +615,8 @@ def run_flock(
     ------
     ValueError
         A bird parameter the evaluator does not know, a threshold on an unknown or
-        non-numeric metric, or ``n < 1``.
+        non-numeric metric (before the runs when the evaluator declares its metrics), a bad
+        ``seed`` or ``n < 1``.
     """
     if not isinstance(population, Population):
         raise ValueError(f"population must be a Population, got {population!r}")
@@ -589,6 +644,9 @@ def run_flock(
             if not math.isfinite(v):
                 raise ValueError(f"{metric}: the threshold must be finite, got {limit!r}")
             limits[metric] = v
+    kinds = evaluator_metric_kinds(evaluator)
+    if kinds is not None:  # the evaluator declares its metrics: check before the runs
+        _check_threshold_metrics(limits, [m for m, k in kinds.items() if k in ("float", "int")])
     birds = population.draw(n, seed)
     rows = [{k: float(r[k]) for k in BIRD_PARAMETERS} for r in birds.to_dict("records")]
     sweep_dir = Path(out_dir) / "sweep" if out_dir is not None else None
@@ -603,12 +661,8 @@ def run_flock(
         overwrite=overwrite,
     )
     numeric = res.numeric_metrics()
-    for metric in limits:
-        if metric not in numeric:
-            raise ValueError(
-                f"threshold on unknown or non-numeric metric {metric!r}; numeric metrics: "
-                f"{', '.join(numeric)}"
-            )
+    if res.n_failed < res.n_runs:  # with every run failed, no metric column exists
+        _check_threshold_metrics(limits, numeric)
     t = res.table
     extra = [c for c in birds.columns if c not in BIRD_PARAMETERS]
     table = pd.concat(
@@ -627,7 +681,10 @@ def run_flock(
     pct = _percentiles(t[t["ok"]], numeric, percentiles)
     exc = []
     for metric, limit in limits.items():
-        v = t[metric].to_numpy(dtype=float, na_value=np.nan)
+        if metric in t.columns:
+            v = t[metric].to_numpy(dtype=float, na_value=np.nan)
+        else:
+            v = np.full(len(t), np.nan)
         finite = np.isfinite(v)
         n_eval = int(finite.sum())
         n_over = int((v[finite] > limit).sum())
@@ -657,6 +714,15 @@ def run_flock(
     if out_dir is not None:
         result.save(out_dir)
     return result
+
+
+def _check_threshold_metrics(limits: Mapping[str, float], numeric: Sequence[str]) -> None:
+    for metric in limits:
+        if metric not in numeric:
+            raise ValueError(
+                f"threshold on unknown or non-numeric metric {metric!r}; numeric metrics: "
+                f"{', '.join(numeric)}"
+            )
 
 
 def _percentiles(

@@ -33,7 +33,11 @@ sample the parameter box with SALib, evaluate the sample through
 ``out_dir`` and records failed runs) and return tidy :class:`pandas.DataFrame` objects.
 SALib cannot take NaN: the trajectories (Morris) or base-sample blocks (Sobol) that contain a
 failed run are excluded and counted (``on_failure="drop"``, with a warning), or the analysis
-stops (``on_failure="raise"``).
+stops (``on_failure="raise"``).  A metric that is undefined (NaN) in finished runs -- an event
+time when the event does not happen, such as ``recontact_time`` -- is analysed on the
+groups where it is defined; with too few of them it is skipped with a note
+(``df.attrs["skipped"]``) when the metrics were not named, and an error says in how many runs
+it is undefined when it was asked for.
 """
 
 from __future__ import annotations
@@ -47,7 +51,14 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from inversim.analysis.evaluator import Evaluator, check_parameter, finite_number
+from inversim.analysis.evaluator import (
+    Evaluator,
+    check_design,
+    check_metrics,
+    check_parameter,
+    finite_number,
+    numeric_default,
+)
 from inversim.analysis.sweep import ListSpec, SweepResult, run_sweep
 
 __all__ = ["FailedRunsError", "default_bounds", "local_sensitivity", "morris", "sobol"]
@@ -68,6 +79,7 @@ def _parameters(evaluator: Evaluator, parameters: Sequence[str]) -> list[str]:
         p = check_parameter(evaluator, given)
         if p in out:
             raise ValueError(f"{p}: given more than once")
+        numeric_default(evaluator, p, "a sensitivity parameter")
         out.append(p)
     return out
 
@@ -182,7 +194,8 @@ def local_sensitivity(
     Raises
     ------
     ValueError
-        Unknown parameter or metric, bad step.
+        Unknown parameter or metric, a non-numeric parameter, bad step, or a base design
+        that fails the evaluator's ``check`` (before any run).
     RuntimeError
         If the base run itself fails.
 
@@ -200,8 +213,14 @@ def local_sensitivity(
         for k, v in dict(base or {}).items()
     }
     conv_tol = finite_number(conv_tol, "conv_tol")
+    check_metrics(evaluator, metrics, numeric=False)
+    check_metrics(evaluator, watch, numeric=False)
     p0 = {p: base[p] if p in base else float(evaluator.default(p)) for p in params}
     steps, zero_notes = _steps(params, p0, rel_step, abs_step)
+    try:
+        check_design(evaluator, base)
+    except ValueError as exc:
+        raise ValueError(f"the base design cannot be run, so nothing was run: {exc}") from None
 
     rows: list[dict[str, float]] = [{}]
     for p in params:
@@ -441,6 +460,7 @@ def _problem(evaluator: Evaluator, bounds: Mapping[str, tuple[float, float]]) ->
         name = check_parameter(evaluator, given)
         if name in names:
             raise ValueError(f"{name}: given more than once")
+        numeric_default(evaluator, name, "a sensitivity parameter")
         try:
             lo, hi = lohi
         except (TypeError, ValueError):
@@ -494,24 +514,57 @@ def _run_global(
     )
 
 
-def _groups_ok(
-    y: np.ndarray, size: int, on_failure: str, n_failed: int, method: str, first_error: str
-) -> np.ndarray:
-    bad = ~np.isfinite(y)
-    groups_bad = bad.reshape(-1, size).any(axis=1)
-    if groups_bad.any() and on_failure == "raise":
-        raise FailedRunsError(
-            f"{method}: {int(bad.sum())} of {y.size} runs failed or gave non-finite values "
-            f"({n_failed} raised; first error: {first_error}); SALib cannot use them - pass "
-            f"on_failure='drop' to exclude the affected groups of runs"
-        )
-    return ~groups_bad
+def _groups_ok(y: np.ndarray, size: int) -> np.ndarray:
+    """The groups of ``size`` runs (trajectories, base-sample blocks) without a NaN/inf."""
+    return ~(~np.isfinite(y)).reshape(-1, size).any(axis=1)
 
 
 def _failure_info(res: SweepResult) -> tuple[int, str]:
     failed = res.failed
     first = str(failed["error"].iloc[0]) if len(failed) else ""
     return res.n_failed, first
+
+
+def _check_failures(res: SweepResult, method: str, on_failure: str) -> None:
+    """Failed runs (exceptions, failed simulations) against ``on_failure``, before any metric."""
+    n_failed, first = _failure_info(res)
+    if n_failed == res.n_runs:
+        raise FailedRunsError(f"{method}: all {n_failed} runs failed; first error: {first}")
+    if n_failed and on_failure == "raise":
+        raise FailedRunsError(
+            f"{method}: {n_failed} of {res.n_runs} runs failed (first error: {first}); SALib "
+            f"cannot use them - pass on_failure='drop' to exclude the affected groups of runs"
+        )
+
+
+def _why_excluded(res: SweepResult, m: str, y: np.ndarray, evaluator: Any) -> str:
+    """Why runs of metric ``m`` are unusable: failed runs, and finished runs where ``m`` is
+    undefined (with the evaluator's explanation of when it is)."""
+    ok = res.table["ok"].to_numpy(dtype=bool)
+    n_undef = int((~np.isfinite(y[ok])).sum())
+    parts = []
+    if n_undef:
+        kind = "NaN" if np.isnan(y[ok]).sum() == n_undef else "not finite"
+        text = f"{m} is undefined ({kind}) in {n_undef} of {int(ok.sum())} finished runs"
+        why = (getattr(evaluator, "metric_undefined", None) or {}).get(m)
+        parts.append(f"{text} ({m} is undefined when {why})" if why else text)
+    n_failed, first = _failure_info(res)
+    if n_failed:
+        parts.append(f"{n_failed} of {res.n_runs} runs failed (first error: {first})")
+    return "; ".join(parts)
+
+
+def _unusable(skipped: dict[str, str], method: str, m: str, reason: str, explicit: bool) -> None:
+    """A metric with too few complete groups: an error if it was asked for, else a note."""
+    if explicit:
+        raise ValueError(f"{method}: metric {m!r} cannot be analysed: {reason}")
+    skipped[m] = reason
+
+
+def _nothing_analysed(method: str, skipped: Mapping[str, str]) -> ValueError:
+    shown = "; ".join(f"{m}: {r}" for m, r in list(skipped.items())[:3])
+    more = f" (and {len(skipped) - 3} more metrics)" if len(skipped) > 3 else ""
+    return ValueError(f"{method}: no metric can be analysed: {shown}{more}")
 
 
 def morris(
@@ -551,7 +604,8 @@ def morris(
         SI overrides of the other parameters.
     on_failure
         ``"drop"`` (exclude the trajectories with a failed run, warn, count them) or
-        ``"raise"`` (:class:`FailedRunsError`).
+        ``"raise"`` (:class:`FailedRunsError`).  Trajectories where a metric is undefined
+        (NaN) in a finished run are excluded for that metric either way.
     num_resamples, conf_level
         Bootstrap of the confidence interval of μ*.
     workers, scheduler, out_dir, progress
@@ -562,14 +616,16 @@ def morris(
     pandas.DataFrame
         Columns ``metric, parameter, mu, mu_star, mu_star_conf, sigma, rank`` (1 = largest
         μ* for that metric), ``n_trajectories`` (used) and ``n_excluded``.  ``attrs`` holds
-        ``method, n_runs, n_failed, seed, levels, trajectories, bounds``.
+        ``method, n_runs, n_failed, seed, levels, trajectories, bounds`` and ``skipped``
+        (``{metric: reason}``: default metrics with fewer than 2 usable trajectories).
 
     Raises
     ------
     ValueError
-        Bad bounds, names or counts; fewer than 2 usable trajectories.
+        Bad bounds, names, metrics or counts (before any run); a requested metric with
+        fewer than 2 usable trajectories, or no metric at all that can be analysed.
     FailedRunsError
-        Failed runs with ``on_failure="raise"``.
+        Failed runs with ``on_failure="raise"``, or every run failed.
     """
     from SALib.analyze import morris as morris_analyze
     from SALib.sample import morris as morris_sample
@@ -582,26 +638,31 @@ def morris(
     if on_failure not in ("drop", "raise"):
         raise ValueError(f"on_failure must be 'drop' or 'raise', got {on_failure!r}")
     seed = _seed(seed)
+    check_metrics(evaluator, metrics)
     X = morris_sample.sample(problem, trajectories, num_levels=levels, seed=seed)
     names = problem["names"]
     res = _run_global(evaluator, X, names, base, workers, scheduler, out_dir, progress)
+    _check_failures(res, "morris", on_failure)
     selected = _select_metrics(res, metrics)
-    n_failed, first_error = _failure_info(res)
+    n_failed = res.n_failed
     k = len(names)
     out = []
+    skipped: dict[str, str] = {}
     for m in selected:
         y = res.table[m].to_numpy(dtype=float, na_value=np.nan)
-        keep = _groups_ok(y, k + 1, on_failure, n_failed, "morris", first_error)
+        keep = _groups_ok(y, k + 1)
         n_used = int(keep.sum())
         if n_used < 2:
-            raise ValueError(
-                f"morris: metric {m!r} has only {n_used} complete trajectories of {trajectories} "
-                f"({n_failed} runs failed; first error: {first_error})"
+            reason = (
+                f"{_why_excluded(res, m, y, evaluator)}; only {n_used} of {trajectories} "
+                f"trajectories are complete, at least 2 are needed"
             )
+            _unusable(skipped, "morris", m, reason, metrics is not None)
+            continue
         if n_used < trajectories:
             warnings.warn(
                 f"morris: {trajectories - n_used} of {trajectories} trajectories excluded for "
-                f"metric {m!r} because of failed runs ({n_failed} failed)",
+                f"metric {m!r}: {_why_excluded(res, m, y, evaluator)}",
                 stacklevel=2,
             )
         rows_keep = np.repeat(keep, k + 1)
@@ -649,6 +710,8 @@ def morris(
             "n_excluded",
         ],
     )
+    if skipped and not out:
+        raise _nothing_analysed("morris", skipped)
     df.attrs.update(
         method="morris",
         n_runs=res.n_runs,
@@ -657,6 +720,7 @@ def morris(
         levels=levels,
         trajectories=trajectories,
         bounds={n: tuple(b) for n, b in zip(names, problem["bounds"], strict=True)},
+        skipped=skipped,
     )
     return df
 
@@ -699,7 +763,8 @@ def sobol(
         SI overrides of the other parameters.
     on_failure
         ``"drop"`` (exclude the base-sample blocks containing a failed run, warn, count
-        them) or ``"raise"`` (:class:`FailedRunsError`).
+        them) or ``"raise"`` (:class:`FailedRunsError`).  Blocks where a metric is undefined
+        (NaN) in a finished run are excluded for that metric either way.
     num_resamples, conf_level
         Bootstrap of the confidence intervals.
     workers, scheduler, out_dir, progress
@@ -711,16 +776,18 @@ def sobol(
         Columns ``metric, parameter, S1, S1_conf, ST, ST_conf`` (``*_conf``: half-width of
         the ``conf_level`` bootstrap interval), ``n_base`` (base samples used),
         ``n_excluded`` and ``note`` (e.g. a metric constant over the sample has NaN
-        indices).  ``attrs`` holds ``method, n_runs, n_failed, seed, n, bounds`` and, with
-        ``calc_second_order``, ``second_order``: a list of records ``metric, parameter_1,
+        indices).  ``attrs`` holds ``method, n_runs, n_failed, seed, n, bounds``,
+        ``skipped`` (``{metric: reason}``: default metrics with fewer than 2 usable base
+        samples) and, with ``calc_second_order``, ``second_order``: a list of records ``metric, parameter_1,
         parameter_2, S2, S2_conf`` (``pd.DataFrame(df.attrs["second_order"])``).
 
     Raises
     ------
     ValueError
-        Bad bounds, names or ``n``; fewer than 2 usable base samples.
+        Bad bounds, names, metrics or ``n`` (before any run); a requested metric with fewer
+        than 2 usable base samples, or no metric at all that can be analysed.
     FailedRunsError
-        Failed runs with ``on_failure="raise"``.
+        Failed runs with ``on_failure="raise"``, or every run failed.
     """
     from SALib.analyze import sobol as sobol_analyze
     from SALib.sample import sobol as sobol_sample
@@ -730,8 +797,10 @@ def sobol(
     if on_failure not in ("drop", "raise"):
         raise ValueError(f"on_failure must be 'drop' or 'raise', got {on_failure!r}")
     seed = _seed(seed)
+    check_metrics(evaluator, metrics)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*Convergence properties.*")
+        warnings.filterwarnings("ignore", message=".*balance properties.*")  # ours, below
         X = sobol_sample.sample(problem, n, calc_second_order=calc_second_order, seed=seed)
     if n & (n - 1):
         warnings.warn(
@@ -741,24 +810,28 @@ def sobol(
         )
     names = problem["names"]
     res = _run_global(evaluator, X, names, base, workers, scheduler, out_dir, progress)
+    _check_failures(res, "sobol", on_failure)
     selected = _select_metrics(res, metrics)
-    n_failed, first_error = _failure_info(res)
+    n_failed = res.n_failed
     k = len(names)
     step = 2 * k + 2 if calc_second_order else k + 2
     out, second = [], []
+    skipped: dict[str, str] = {}
     for m in selected:
         y = res.table[m].to_numpy(dtype=float, na_value=np.nan)
-        keep = _groups_ok(y, step, on_failure, n_failed, "sobol", first_error)
+        keep = _groups_ok(y, step)
         n_used = int(keep.sum())
         if n_used < 2:
-            raise ValueError(
-                f"sobol: metric {m!r} has only {n_used} complete base samples of {n} "
-                f"({n_failed} runs failed; first error: {first_error})"
+            reason = (
+                f"{_why_excluded(res, m, y, evaluator)}; only {n_used} of {n} base samples are "
+                f"complete, at least 2 are needed"
             )
+            _unusable(skipped, "sobol", m, reason, metrics is not None)
+            continue
         if n_used < n:
             warnings.warn(
-                f"sobol: {n - n_used} of {n} base samples excluded for metric {m!r} because of "
-                f"failed runs ({n_failed} failed)",
+                f"sobol: {n - n_used} of {n} base samples excluded for metric {m!r}: "
+                f"{_why_excluded(res, m, y, evaluator)}",
                 stacklevel=2,
             )
         yk = y[np.repeat(keep, step)]
@@ -830,6 +903,8 @@ def sobol(
             "note",
         ],
     )
+    if skipped and not out:
+        raise _nothing_analysed("sobol", skipped)
     df.attrs.update(
         method="sobol",
         n_runs=res.n_runs,
@@ -837,6 +912,7 @@ def sobol(
         seed=seed,
         n=n,
         bounds={nm: tuple(b) for nm, b in zip(names, problem["bounds"], strict=True)},
+        skipped=skipped,
     )
     if calc_second_order:
         df.attrs["second_order"] = second

@@ -64,10 +64,12 @@ import pandas as pd
 
 from inversim.analysis.evaluator import (
     Evaluator,
+    check_design,
     check_parameter,
     evaluator_fingerprint,
     evaluator_units,
     finite_number,
+    numeric_default,
 )
 from inversim.analysis.execution import auto_chunk_size, resolve_workers, run_chunks
 from inversim.io import atomic_write
@@ -524,7 +526,25 @@ def _si(evaluator: Evaluator, name: str, token: str) -> float:
     token = token.strip()
     if not token:
         raise ValueError(f"{name}: empty value; {_VARY_HELP}")
-    return float(evaluator.to_si(name, token))
+    value = evaluator.to_si(name, token)
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name} is not a numeric parameter ({token!r} is not a number); only numeric "
+            f"parameters can be varied or set here - choose {name} in the design file"
+        ) from None
+
+
+def _spread(evaluator: Evaluator, name: str, token: str, what: str, call: str) -> float:
+    """A spread (standard deviation) of parameter ``name`` in SI: its unit, not its bounds,
+    apply (a parameter > 0 still has a standard deviation > 0, not a value check on it)."""
+    token = token.strip()
+    unit = evaluator_units(evaluator).get(name)
+    x = parse_quantity(token, unit, name=f"{name} {what}") if unit else _si(evaluator, name, token)
+    if not x > 0:
+        raise ValueError(f"{name}: {call}: the {what} must be > 0, got {token}")
+    return x
 
 
 def _parse_distribution(name: str, func: str, args: str, evaluator: Evaluator) -> Distribution:
@@ -561,7 +581,7 @@ def _parse_distribution(name: str, func: str, args: str, evaluator: Evaluator) -
                 raise ValueError("normal takes normal(mean, sd[, lo=..., hi=...])")
             return Normal(
                 _si(evaluator, name, positional[0]),
-                _si(evaluator, name, positional[1]),
+                _spread(evaluator, name, positional[1], "standard deviation", f"{func}({args})"),
                 lower,
                 upper,
             )
@@ -574,7 +594,10 @@ def _parse_distribution(name: str, func: str, args: str, evaluator: Evaluator) -
                 if positional or mean_txt is None or sd_txt is None or median_txt or cv_txt:
                     raise ValueError("give either lognormal(median, cv) or lognormal(mean=, sd=)")
                 return LogNormal.from_mean_sd(
-                    _si(evaluator, name, mean_txt), _si(evaluator, name, sd_txt), lower, upper
+                    _si(evaluator, name, mean_txt),
+                    _spread(evaluator, name, sd_txt, "standard deviation", f"{func}({args})"),
+                    lower,
+                    upper,
                 )
             if median_txt is not None:
                 positional.insert(0, median_txt)
@@ -583,6 +606,10 @@ def _parse_distribution(name: str, func: str, args: str, evaluator: Evaluator) -
             if len(positional) != 2:
                 raise ValueError("lognormal takes lognormal(median, cv[, lo=..., hi=...])")
             cv = parse_quantity(positional[1], "1", name=f"{name} cv")
+            if not cv > 0:
+                raise ValueError(
+                    f"{func}({args}): the coefficient of variation must be > 0, got {positional[1]}"
+                )
             return LogNormal(_si(evaluator, name, positional[0]), cv, lower, upper)
     except ValueError as exc:
         msg = str(exc)
@@ -953,9 +980,10 @@ class SweepResult:
     ----------
     table : pandas.DataFrame
         One row per run in ``run_id`` order: ``run_id``, one column per swept parameter (SI),
-        one per metric, ``error`` (``None`` or ``"ExceptionType: message"``) and ``ok``
-        (the run finished without an exception).  Metric columns of failed runs are NaN /
-        None; integer metrics become floats in a column that has failed runs.
+        one per metric, ``error`` (``None``, ``"ExceptionType: message"``, or ``"run status
+        'failed': message"``) and ``ok`` (the run finished: no exception, no failed status).
+        Metric columns of failed runs are NaN / None; integer metrics become floats in a
+        column that has failed runs.
     spec : SweepSpec
     parameters, metrics : list of str
     base : dict
@@ -986,7 +1014,7 @@ class SweepResult:
 
     @property
     def n_failed(self) -> int:
-        """Number of runs that raised."""
+        """Number of failed runs (raised, or returned a failed status)."""
         return int((~self.table["ok"]).sum())
 
     @property
@@ -1112,8 +1140,14 @@ class SweepResult:
             for m in nm:
                 v = ok[m].astype(float)
                 unit = self.units.get(m, "")
+                n_def = int(np.isfinite(v).sum())
+                if n_def == 0:
+                    lines.append(f"  {m:<{width}}  undefined (NaN) in all {len(ok)} ok runs")
+                    continue
                 stats = f"{v.min():>11.5g} {v.median():>11.5g} {v.max():>11.5g}"
-                lines.append(f"  {m:<{width}}  {stats} {unit}".rstrip())
+                # NaN = the event did not happen: say over how many runs the range is taken
+                defined = f"  ({n_def} of {len(ok)} ok runs)" if n_def < len(ok) else ""
+                lines.append(f"  {m:<{width}}  {stats} {unit}{defined}".rstrip())
         for m in shown:
             if m not in nm and len(ok):
                 counts = ok[m].astype(object).value_counts(dropna=False)
@@ -1241,6 +1275,50 @@ def _check_overrides(
     return out
 
 
+def _check_designs(
+    evaluator: Evaluator,
+    base: Mapping[str, float],
+    spec_rows: Sequence[Mapping[str, float]],
+    names: Sequence[str],
+) -> None:
+    """Stop a sweep none of whose designs passes the evaluator's quick check (e.g. ``--set``
+    values that make every design impossible) before it runs; the first design that passes
+    ends the check, so a sweep of valid designs pays for one check."""
+    if not callable(getattr(evaluator, "check", None)):
+        return
+    errors: list[tuple[int, str]] = []
+    for i, row in enumerate(spec_rows):
+        try:
+            check_design(evaluator, {**base, **row})
+        except ValueError as exc:
+            errors.append((i, str(exc)))
+            continue
+        except Exception:  # a check that breaks decides nothing: the runs will tell
+            return
+        return
+    n = len(spec_rows)
+    reasons = list(dict.fromkeys(msg for _, msg in errors))
+    if len(reasons) == 1:
+        detail = reasons[0]
+    else:
+        i, msg = errors[0]
+        where = ", ".join(f"{p}={spec_rows[i][p]:.6g}" for p in names if p in spec_rows[i])
+        detail = f"run {i} ({where}): {msg} (and {len(reasons) - 1} other reason(s))"
+    what = "the design fails" if n == 1 else f"all {n} designs fail"
+    raise ValueError(f"{what} the model's checks, so nothing was run: {detail}")
+
+
+def _failed_status(row: dict[str, Any]) -> dict[str, Any]:
+    """A run that returned ``status == "failed"`` as a failed run, so that its partial
+    metrics do not enter any statistic."""
+    metrics = row.get("metrics")
+    if row.get("error") is not None or not metrics or metrics.get("status") != "failed":
+        return row
+    message = metrics.get("message")
+    error = "run status 'failed'" + (f": {message}" if isinstance(message, str) and message else "")
+    return {**row, "metrics": None, "error": error}
+
+
 def run_sweep(
     evaluator: Evaluator,
     spec: SweepSpec,
@@ -1303,7 +1381,10 @@ def run_sweep(
 
     Notes
     -----
-    A run that raises is recorded with ``ok=False`` and its ``error`` text; the sweep goes on.
+    A run that raises, or returns ``"status": "failed"``, is recorded with ``ok=False`` and
+    its ``error`` text (its metrics are dropped, so no statistic includes them); the sweep goes
+    on.  Before any run, an evaluator with a ``check(overrides)`` method checks the designs:
+    if none passes, :class:`ValueError` says why and nothing is run.
     """
     if not isinstance(spec, SweepSpec):
         raise ValueError(f"spec must be a Grid, ListSpec or Sample, not {type(spec).__name__}")
@@ -1324,8 +1405,9 @@ def run_sweep(
     if n < 1:
         raise ValueError("the sweep has no runs")
     names = list(spec.names)
-    fill = {p: base[p] if p in base else float(evaluator.default(p)) for p in names}
+    fill = {p: base[p] if p in base else numeric_default(evaluator, p, "swept") for p in names}
     param_rows = [{**fill, **r} for r in spec_rows]
+    _check_designs(evaluator, base, spec_rows, names)
 
     if scheduler is not None:
         backend, n_workers = "dask", resolve_workers(workers) if workers else 4
@@ -1370,6 +1452,7 @@ def run_sweep(
         results.update(store.finished_chunks(n_chunks, ids, names))
 
     def on_result(k: int, rows: list[dict[str, Any]]) -> None:
+        rows = [_failed_status(r) for r in rows]
         results[k] = rows
         if store is not None:
             store.write_chunk(k, _build_arrow(rows, [param_rows[i] for i in ids(k)], names))

@@ -127,8 +127,8 @@ class MarkerTracks:
             if bad.size:
                 i = int(bad[0])
                 raise ValueError(
-                    f"times must be strictly increasing; sample {i + 1} (t={t[i + 1]!r}) "
-                    f"does not follow sample {i} (t={t[i]!r})"
+                    f"times must be strictly increasing; sample {i + 1} (t={float(t[i + 1])}) "
+                    f"does not follow sample {i} (t={float(t[i])})"
                 )
         if self.unit not in ("px", "m"):
             raise ValueError(f"unit must be 'px' or 'm', got {self.unit!r}")
@@ -910,6 +910,9 @@ def read_tracks(
     n = next(iter(markers.values())).shape[0]
     if n == 0:
         raise TrackFormatError(f"{where}: no data rows after the header")
+    if n == 1:
+        # one position has no time step: no rate, velocity or alignment to compute
+        raise TrackFormatError(f"{where}: 1 data row read; a track needs at least 2 samples")
 
     # ---- time
     if frame_rate is not None:
@@ -935,7 +938,7 @@ def read_tracks(
         i = int(np.flatnonzero(np.diff(times) <= 0)[0])
         raise TrackFormatError(
             f"{where}: times are not strictly increasing at data row {i + 2} "
-            f"(t={times[i + 1]!r} after t={times[i]!r})"
+            f"(t={float(times[i + 1])} after t={float(times[i])})"
         )
 
     # ---- unit
@@ -974,6 +977,17 @@ def _rot(theta: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def _plain(spec):
+    """``spec`` for a message: numpy numbers as plain ones (not ``np.float64(0.5)``)."""
+    if isinstance(spec, np.ndarray):
+        return spec.tolist()
+    if isinstance(spec, list):
+        return [_plain(x) for x in spec]
+    if isinstance(spec, tuple):
+        return tuple(_plain(x) for x in spec)
+    return spec.item() if isinstance(spec, np.generic) else spec
+
+
 def _direction(spec, tracks: MarkerTracks | None, what: str) -> np.ndarray:
     """A direction in source coordinates from a vector or a (from, to) marker pair."""
     if (isinstance(spec, Sequence) and len(spec) == 2 and all(isinstance(s, str) for s in spec)):
@@ -991,9 +1005,10 @@ def _direction(spec, tracks: MarkerTracks | None, what: str) -> np.ndarray:
     else:
         v = np.asarray(spec, dtype=float)
         if v.shape != (2,):
-            raise ValueError(f"{what} must be a 2-vector or a pair of marker names, got {spec!r}")
+            raise ValueError(f"{what} must be a 2-vector or a pair of marker names, "
+                             f"got {_plain(spec)!r}")
     if not np.all(np.isfinite(v)) or np.hypot(*v) == 0:
-        raise ValueError(f"{what}: the direction {v} is undefined")
+        raise ValueError(f"{what}: the direction {v.tolist()} is undefined")
     return v
 
 
@@ -1168,11 +1183,11 @@ class Calibration:
         elif x_direction is not None:
             d = f @ _direction(x_direction, tracks, "x_direction")
             theta = -math.atan2(d[1], d[0])
-            notes.append(f"rotated so {x_direction!r} is +x")
+            notes.append(f"rotated so {_plain(x_direction)!r} is +x")
         elif gravity is not None:
             g = f @ _direction(gravity, tracks, "gravity")
             theta = -math.pi / 2 - math.atan2(g[1], g[0])
-            notes.append(f"rotated so gravity {gravity!r} is -y")
+            notes.append(f"rotated so gravity {_plain(gravity)!r} is -y")
         theta = math.remainder(theta, 2 * math.pi)
         if origin_marker is not None and origin is not None:
             raise ValueError("give origin_marker or origin, not both")

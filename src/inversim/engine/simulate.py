@@ -9,9 +9,11 @@ restarts.  Events are rare (a handful per run), so this costs little.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
+from ..units import UnitError, parse_quantity
 from .assembly import assemble as assemble_state
 from .dynamics import accelerations_entry as accelerations
 from .dynamics import evaluate_constraint_entry as evaluate_constraint
@@ -61,15 +63,15 @@ class SimulationError(ValueError):
 
 def simulate(
     system: System | CompiledSystem,
-    t_end: float,
+    t_end: float | str,
     *,
-    t_start: float = 0.0,
+    t_start: float | str = 0.0,
     t_eval=None,
     method: str = "dopri5",
     rtol: float = 1e-9,
     atol: float = 1e-11,
-    step: float | None = None,
-    max_step: float = math.inf,
+    step: float | str | None = None,
+    max_step: float | str = math.inf,
     max_steps: int = 1_000_000,
     max_events: int = 10_000,
     assemble: bool = True,
@@ -87,17 +89,22 @@ def simulate(
     Parameters
     ----------
     system : System or CompiledSystem
-    t_end : float
-        End time, s.
+    t_end, t_start : float or str
+        End and start time, s, or a quantity such as ``"1.5 s"`` or ``"200 ms"`` (as are
+        ``step`` and ``max_step``).
     t_eval : array_like, optional
-        Output times (within ``[t_start, t_end]``, increasing); by default every accepted step.
+        Output times, s (1-D, finite, within ``[t_start, t_end]``, increasing); by default
+        every accepted step.
     method : {"dopri5", "tsit5", "rk4", "srk46"}
         Dormand-Prince 5(4) or Tsitouras 5(4) with error control (``rtol``, ``atol``), or
         with the fixed ``step``: classical Runge-Kutta, or ``srk46`` (fourth order, six
         stages, stable on the negative real axis to ``h lambda = -9.03`` against RK4's
         -2.79: for steps limited by a stiff damped mode, see
         :mod:`~inversim.engine.integrators.srk46`).  ``step`` with an adaptive method
-        fixes its step too.
+        fixes its step too; it may not be longer than ``t_end - t_start``.
+    rtol, atol : float
+        Relative and absolute tolerance; ``atol`` is one number for every coordinate and
+        velocity (m, rad, m/s, rad/s).
     max_step : float
         Largest step, s (adaptive methods).
     assemble : bool
@@ -140,28 +147,59 @@ def simulate(
     >>> round(float(r.coordinate("ball.y")[-1]), 6)   # free fall: -g t^2 / 2
     -1.22625
     """
-    compiled = system.compile() if isinstance(system, System) else system
-    if not isinstance(compiled, CompiledSystem):
+    if not isinstance(system, System | CompiledSystem):
         raise SimulationError(f"system must be a System or CompiledSystem, got {type(system)}")
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         raise SimulationError(f"method = {method!r}; valid: {', '.join(METHODS)}")
-    t_start, t_end = float(t_start), float(t_end)
+    # every setting as a Python float or int before it reaches the kernels: numba compiles
+    # a new specialization (minutes) for an argument of another type, e.g. an int rtol
+    t_start, t_end = _seconds(t_start, "t_start"), _seconds(t_end, "t_end")
+    if not math.isfinite(t_start):
+        raise SimulationError(f"t_start = {t_start!r} s must be finite")
     if not (math.isfinite(t_end) and t_end > t_start):
         raise SimulationError(f"t_end = {t_end!r} s must be finite and > t_start = {t_start} s")
     tab = METHODS[method]
     adaptive = tab.adaptive and step is None
-    if step is not None and not (step > 0 and math.isfinite(step)):
-        raise SimulationError(f"step = {step!r} s; a positive step is required")
+    if step is not None:
+        step = _seconds(step, "step")
+        if not (step > 0 and math.isfinite(step)):
+            raise SimulationError(f"step = {step!r} s; a positive step is required")
+        span = t_end - t_start
+        # the loop would shorten it to the span without a word: one step, not the one asked
+        if step > span * (1 + 1e-9):
+            raise SimulationError(
+                f"step = {step:g} s is longer than the run, t_end - t_start = {span:g} s; "
+                f"give a step of at most {span:g} s")
     if not tab.adaptive and step is None:
         raise SimulationError(f"method {method!r} is fixed-step: give step (s)")
+    rest_velocity = _number(rest_velocity, "rest_velocity", "a number (m/s or rad/s)")
     if not (rest_velocity >= 0 and math.isfinite(rest_velocity)):
         raise SimulationError(f"rest_velocity = {rest_velocity!r}; a finite value >= 0 (m/s "
                               "or rad/s) is required")
-    for name, v in (("rtol", rtol), ("atol", atol)):
+    rtol = _number(rtol, "rtol", "a positive number")
+    atol = _number(atol, "atol", "a positive number: one absolute tolerance for every "
+                   "coordinate and velocity (per-component atol is not supported)")
+    projection_tolerance = _number(projection_tolerance, "projection_tolerance",
+                                   "a positive number (m, rad)")
+    for name, v in (("rtol", rtol), ("atol", atol),
+                    ("projection_tolerance", projection_tolerance)):
         if not (v > 0 and math.isfinite(v)):
             raise SimulationError(f"{name} = {v!r}; a positive tolerance is required")
+    max_step = _seconds(max_step, "max_step")
     if not max_step > 0:
         raise SimulationError(f"max_step = {max_step!r} s; it must be > 0")
+    max_steps = _count(max_steps, "max_steps", 1)
+    max_events = _count(max_events, "max_events", 0)
+    compiled = system.compile() if isinstance(system, System) else system
+    q0 = _state_vector(compiled, q0, "q0", "coordinates")
+    qd0 = _state_vector(compiled, qd0, "qd0", "velocities")
+    record_steps = t_eval is None
+    if not record_steps:
+        t_eval_arr = _output_times(t_eval)
+        if t_eval_arr[0] < t_start - 1e-12 or t_eval_arr[-1] > t_end + 1e-12:
+            raise SimulationError(
+                f"t_eval spans [{t_eval_arr[0]}, {t_eval_arr[-1]}] s, outside "
+                f"[t_start, t_end] = [{t_start}, {t_end}] s")
     model = compiled.model
     data = data if data is not None else compiled.new_data()
     work = compiled.borrow_work()
@@ -174,20 +212,10 @@ def simulate(
         qd = np.array(compiled.qd0 if qd0 is None else qd0, dtype=float)
     y = np.concatenate([q, qd, np.zeros(N_EXTRA)])
     ny = y.size
-    record_steps = t_eval is None
     if record_steps:
         t_eval_arr = np.zeros(0)
         cap = 1024
     else:
-        t_eval_arr = np.asarray(t_eval, dtype=float).ravel()
-        if t_eval_arr.size == 0:
-            raise SimulationError("t_eval is empty; give output times or None for every step")
-        if np.any(np.diff(t_eval_arr) <= 0):
-            raise SimulationError("t_eval must be strictly increasing")
-        if t_eval_arr[0] < t_start - 1e-12 or t_eval_arr[-1] > t_end + 1e-12:
-            raise SimulationError(
-                f"t_eval spans [{t_eval_arr[0]}, {t_eval_arr[-1]}] s, outside "
-                f"[t_start, t_end] = [{t_start}, {t_end}] s")
         cap = 1
     out_y = np.zeros((t_eval_arr.size, ny))
     rec_t = np.zeros(cap)
@@ -590,6 +618,82 @@ class _Driver:
         return Event(t, ", ".join(names) if names else "constraints", "rank_change",
                      {"rank_deficiency": deficiency, "configuration": what,
                       "elements": names})
+
+
+def _number(value, name: str, what: str) -> float:
+    """``value`` as a float, or a TypeError saying what ``name`` must be."""
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} = {value!r} ({type(value).__name__}); {name} must be {what}")
+    return float(value)
+
+
+def _seconds(value, name: str) -> float:
+    """A time in s: a number, or a quantity string such as ``"1.5 s"`` (units stay at the
+    edges: :mod:`inversim.units` is a shared helper below the engine)."""
+    if isinstance(value, str):
+        try:
+            return parse_quantity(value, "s", name=name)
+        except UnitError as exc:
+            raise SimulationError(str(exc)) from None
+    return _number(value, name, "a time in s: a number or a quantity string such as '1.5 s'")
+
+
+def _count(value, name: str, least: int) -> int:
+    if isinstance(value, np.ndarray) and value.shape == ():
+        value = value.item()
+    ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+          and math.isfinite(value) and float(value).is_integer() and value >= least)
+    if not ok:
+        raise SimulationError(f"{name} = {value!r}; a whole number >= {least} is required")
+    return int(value)
+
+
+def _state_vector(compiled, value, name: str, what: str):
+    """Initial ``q0``/``qd0`` as a float array of the model's length (None: the system's)."""
+    if value is None:
+        return None
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"{name}: {exc}; give one number per coordinate") from None
+    names = compiled.coordinate_names
+    n = len(names)
+    if a.shape != (n,):
+        listed = ", ".join(names) if n <= 12 else f"{names[0]}, {names[1]}, ..., {names[-1]}"
+        raise SimulationError(f"{name} has shape {a.shape}; the model has {n} coordinates "
+                              f"({listed}): give {n} {what}")
+    bad = np.flatnonzero(~np.isfinite(a))
+    if bad.size:
+        i = int(bad[0])
+        raise SimulationError(f"{name}[{i}] ({names[i]}) = {float(a[i])} is not finite")
+    return a
+
+
+def _output_times(t_eval) -> np.ndarray:
+    """``t_eval`` checked: 1-D (or one time), finite, strictly increasing."""
+    try:
+        t = np.asarray(t_eval, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise SimulationError(f"t_eval: {exc}; give output times in s (numbers)") from None
+    if t.ndim > 1:
+        raise SimulationError(f"t_eval has shape {t.shape}; give a 1-D sequence of output "
+                              "times (s)")
+    t = t.ravel()  # a single time
+    if t.size == 0:
+        raise SimulationError("t_eval is empty; give output times or None for every step")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if bad.size:
+        i = int(bad[0])
+        raise SimulationError(f"t_eval[{i}] = {float(t[i])} is not finite; output times must "
+                              "be finite")
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0])
+        raise SimulationError(f"t_eval must be strictly increasing; t_eval[{i + 1}] = "
+                              f"{float(t[i + 1])} s follows t_eval[{i}] = {float(t[i])} s")
+    return t
 
 
 def _near_singular(compiled, data, work, t, y, threshold: float = 1e-2) -> str:

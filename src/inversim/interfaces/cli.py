@@ -13,6 +13,7 @@ parameter, its value and what is valid; the exit status is then 2.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -20,53 +21,112 @@ from pathlib import Path
 from .. import __version__
 
 
+class UsageError(Exception):
+    """A bad argument that is not a parameter value (printed without a traceback)."""
+
+
 def _parse_sets(items: list[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     for item in items or []:
         if "=" not in item:
-            raise SystemExit(_fail(f"--set {item!r}: write name=value, e.g. --set e_x=111mm"))
-        k, v = item.split("=", 1)
-        out[k.strip()] = v.strip()
+            raise UsageError(f"--set {item!r}: write name=value, e.g. --set e_x=111mm")
+        k, v = (s.strip() for s in item.split("=", 1))
+        if k in out:  # (a name and its symbol: the ParameterSet refuses those)
+            raise UsageError(f"--set {k} is given twice, as {k}={out[k]} and as {k}={v}; "
+                             "give it once")
+        out[k] = v
     return out
 
 
-def _fail(message: str) -> int:
-    print(f"inversim: error: {message}", file=sys.stderr)
+def _parameters(args):
+    """Defaults, then the design file, then --set (each value remembers which)."""
+    from ..models.inverter import InverterParameters
+
+    return InverterParameters(design_file=args.design).updated(_parse_sets(args.set),
+                                                               origin="--set")
+
+
+def _fail(message: str, command: str) -> int:
+    print(f"inversim {command}: error: {message}", file=sys.stderr)
     return 2
+
+
+def _output_folder(text: str) -> Path:
+    """The --out folder, made now: one that cannot be made or written must fail before the
+    run, not after it (the run would be lost)."""
+    if not text.strip():
+        raise UsageError("--out is empty (that would write into the current folder); give a "
+                         "folder, e.g. --out out/run")
+    out = Path(text)
+    for folder in (out, *out.parents):  # the nearest one that exists must be a folder
+        if folder.exists():
+            if not folder.is_dir():
+                raise UsageError(f"--out {text!r}: {str(folder)!r} is a file, not a folder")
+            break
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {text!r}: cannot make the folder ({exc.strerror})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise UsageError(f"--out {text!r}: the folder is not writable")
+    return out
+
+
+def _remove_stale_figures(out: Path) -> list[Path]:
+    """Remove the figures of an earlier run from ``out`` (a run with --no-figures): beside
+    this run's data they would pass for its figures.  Removed rather than refused, so that
+    re-running into one folder keeps working; only the names inversim writes go, nothing
+    else of the user's."""
+    if not any(out.glob("*.png")):  # (spares the plots' import, matplotlib, if none)
+        return []
+    from .plots.inversion import FIGURES
+
+    stale = [out / name for name in FIGURES if (out / name).is_file()]
+    for path in stale:
+        path.unlink()
+    return stale
 
 
 def cmd_run(args) -> int:
     from ..io import write_json, write_table, write_text
-    from ..models.inverter import InverterParameters, prepare, run_inversion
+    from ..models.inverter import prepare, run_inversion
     from ..models.parameters import ParameterError
 
     t0 = time.perf_counter()
     try:
-        params = InverterParameters(_parse_sets(args.set), design_file=args.design)
+        params = _parameters(args)
         prepared = prepare(params)
-    except ParameterError as exc:
-        return _fail(str(exc))
-    run = run_inversion(params, prepared=prepared)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = [
-        write_table(run.series, out / "timeseries.parquet"),
-        write_table(run.series, out / "timeseries.csv"),
-        write_json(out / "summary.json", run.summary),
-        write_text(out / "parameters.toml", params.to_toml(
-            "inversim run: the fully resolved parameters of this run.\n"
-            f"Reproduce it with: inversim run {out / 'parameters.toml'} --out DIR")),
-        write_text(out / "events.txt", "\n".join(str(e) for e in run.result.events) + "\n"),
-        write_text(out / "assembly.txt", str(run.result.assembly) + "\n"),
-    ]
-    if not args.no_figures:
-        from .plots import inversion as figures
+        out = _output_folder(args.out)
+        run = run_inversion(params, prepared=prepared)
+    except (ParameterError, UsageError) as exc:
+        return _fail(str(exc), "run")
+    try:
+        written = [
+            write_table(run.series, out / "timeseries.parquet"),
+            write_table(run.series, out / "timeseries.csv"),
+            write_json(out / "summary.json", run.summary),
+            write_text(out / "parameters.toml", params.to_toml(
+                "inversim run: the fully resolved parameters of this run.\n"
+                f"Reproduce it with: inversim run {out / 'parameters.toml'} --out DIR")),
+            write_text(out / "events.txt", "\n".join(str(e) for e in run.result.events) + "\n"),
+            write_text(out / "assembly.txt", str(run.result.assembly) + "\n"),
+        ]
+        if args.no_figures:
+            removed = _remove_stale_figures(out)
+        else:
+            from .plots import inversion as figures
 
-        written += figures.write_all(run, out)
+            written += figures.write_all(run, out)
+            removed = []
+    except OSError as exc:  # the disk filled up, the folder went away...
+        return _fail(f"--out {str(out)!r}: cannot write the results: {exc}", "run")
     print(format_summary(run))
     print(f"\nwrote {len(written)} files to {out}/ in {time.perf_counter() - t0:.2f} s:")
     for p in written:
         print(f"  {p}")
+    if removed:
+        print(f"removed {len(removed)} figures of an earlier run (--no-figures): "
+              f"{', '.join(p.name for p in removed)}")
     return 0 if run.result.success else 1
 
 
@@ -110,25 +170,25 @@ def format_summary(run) -> str:
 
 
 def cmd_params(args) -> int:
-    from ..models.inverter import InverterParameters
     from ..models.parameters import ParameterError
 
     try:
-        params = InverterParameters(_parse_sets(args.set), design_file=args.design)
-    except ParameterError as exc:
-        return _fail(str(exc))
+        params = _parameters(args)
+    except (ParameterError, UsageError) as exc:
+        return _fail(str(exc), "params")
     if args.format == "toml":
         print(params.to_toml("inversim parameters"), end="")
         return 0
     rows = [r for r in params.table() if args.group in (None, r["group"])]
     w = max(len(r["name"]) for r in rows)
-    print(f"{'name':<{w}}  {'symbol':<7} {'value':>14}  {'source':<7} meaning")
+    ws = max(7, *(len(r["source"]) for r in rows))  # "set by FILE" for a set value
+    print(f"{'name':<{w}}  {'symbol':<7} {'value':>14}  {'source':<{ws}} meaning")
     group = None
     for r in rows:
         if r["group"] != group:
             group = r["group"]
             print(f"[{group}]")
-        print(f"{r['name']:<{w}}  {r['symbol']:<7} {r['value']:>14}  {r['source']:<7} "
+        print(f"{r['name']:<{w}}  {r['symbol']:<7} {r['value']:>14}  {r['source']:<{ws}} "
               f"{r['meaning']}")
     return 0
 

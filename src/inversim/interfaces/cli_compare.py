@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -43,7 +44,8 @@ class CompareError(Exception):
 
 def _add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run_dir", metavar="RUN_DIR",
-                   help="simulation run directory with timeseries.parquet (or the file itself)")
+                   help="simulation run folder (its timeseries.parquet) or a time series "
+                        ".parquet/.csv file")
     p.add_argument("measured", metavar="MEASURED", help="tracked marker file (CSV)")
     p.add_argument("--map", dest="maps", action="append", default=[], metavar="MEAS=SIM",
                    help="pair a measured marker with a simulated point (repeat)")
@@ -119,15 +121,47 @@ def _pair_list(text: str, n: int | tuple[int, ...], what: str) -> list[str]:
     return parts
 
 
-def _read_sim(run_dir: str) -> pd.DataFrame:
+_SIM_FORMS = ("RUN_DIR must be a run folder (`inversim run --out DIR`) or a simulation time "
+              "series: a .parquet or .csv file with a time column 't' and <point>_x, "
+              "<point>_y columns")
+
+
+def _read_sim(run_dir: str, measured: str) -> pd.DataFrame:
     p = Path(run_dir)
     f = p / "timeseries.parquet" if p.is_dir() else p
     if not f.exists():
         raise CompareError(f"no simulation time series at {f} (run `inversim run --out DIR`)")
-    sim = pd.read_parquet(f) if f.suffix == ".parquet" else pd.read_csv(f)
-    if "t" not in sim.columns:
-        raise CompareError(f"{f} has no time column 't'")
+    if Path(measured).exists() and f.resolve() == Path(measured).resolve():
+        raise CompareError(f"RUN_DIR and MEASURED are the same file, {f}; {_SIM_FORMS}")
+    suffix = f.suffix.lower()
+    if suffix not in (".parquet", ".csv"):
+        raise CompareError(f"{f} is not a simulation time series; {_SIM_FORMS}")
+    try:
+        sim = pd.read_parquet(f) if suffix == ".parquet" else pd.read_csv(f)
+    except (ValueError, OSError) as exc:  # pandas' and pyarrow's parse errors are ValueErrors
+        raise CompareError(f"cannot read {f} as a table ({exc}); {_SIM_FORMS}") from None
+    columns = ", ".join(map(str, sim.columns[:8])) + (", ..." if sim.shape[1] > 8 else "")
+    if "t" not in sim.columns or not sim_points(sim):
+        lacks = "time column 't'" if "t" not in sim.columns else "<point>_x, <point>_y columns"
+        raise CompareError(f"{f} has no {lacks} (its columns: {columns}); {_SIM_FORMS}")
+    if len(sim) < 2:
+        raise CompareError(f"{f} has {len(sim)} row(s); a time series needs at least 2")
     return sim
+
+
+def _check_out(text: str) -> Path:
+    """``--out`` checked before the work (made after it, so that a refused input leaves
+    nothing behind): a folder, or a new path in a writable folder."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise CompareError(f"--out {text}: a file of that name exists; give a folder (new or "
+                           "existing) for the results")
+    base = next(a for a in (out.absolute(), *out.absolute().parents) if a.exists())
+    if not base.is_dir():
+        raise CompareError(f"--out {text}: {base} is a file, not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise CompareError(f"--out {text}: no permission to write in {base}")
+    return out
 
 
 def _clean(v):
@@ -143,7 +177,8 @@ def _clean(v):
 
 
 def _run(args) -> int:
-    sim = _read_sim(args.run_dir)
+    out = _check_out(args.out)
+    sim = _read_sim(args.run_dir, args.measured)
     mapping = {}
     for m in args.maps:
         if "=" not in m:
@@ -219,8 +254,10 @@ def _run(args) -> int:
             t, e = res.error(name)
             horizons[name] = prediction_horizon(t, e, threshold)
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CompareError(f"--out {args.out}: cannot create the folder ({exc})") from None
     write_text(out / "errors.csv", res.table.to_csv(index=False))
     write_text(out / "summary.csv", res.summary.to_csv(index=False))
     write_text(out / "quality.txt", str(quality) + "\n")

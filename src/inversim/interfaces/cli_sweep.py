@@ -19,7 +19,12 @@ Examples
         --threshold hip_force_peak=50N --out out/flock
 
 Each command writes its tables and figures (``figures/``) into ``--out``, prints a short
-summary, and can be interrupted with Ctrl-C and resumed by running it again.
+summary, and can be interrupted with Ctrl-C and resumed by running it again.  Every argument
+is checked before the first run, and ``--out`` is created only then; an ``--out`` holding the
+outputs of ``inversim run`` is refused (``--overwrite`` writes next to them).  Exit status: 0
+done (some runs may have failed; they are listed), 1 every run failed (or a run the analysis
+cannot do without, such as the base run of local sensitivity), 2 bad input or an analysis
+that cannot be done, 130 interrupted.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import argparse
 import functools
 import re
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +41,34 @@ from typing import Any
 __all__ = ["register", "cmd_sweep", "cmd_sensitivity", "cmd_flock", "load_evaluator", "main"]
 
 _MAX_FIGURES = 12
+
+# the library's argument names in its messages -> the options a CLI user typed
+_OPTIONS = {
+    "sweep": {"n": "--n", "seed": "--seed", "chunk_size": "--chunk-size", "workers": "--workers"},
+    "sensitivity": {
+        "n": "--n",
+        "seed": "--seed",
+        "workers": "--workers",
+        "rel": "--range-rel",
+        "rel_step": "--rel-step",
+        "trajectories": "--trajectories",
+        "levels": "--levels",
+    },
+    "flock": {
+        "n": "--n",
+        "seed": "--seed",
+        "workers": "--workers",
+        "mean_live_weight": "--mean-weight",
+        "cv": "--cv",
+        "length_exponent": "--length-exponent",
+        "length_cv": "--length-cv",
+        "reference_weight": "--reference-weight",
+        "sexes": "--sex",
+    },
+}
+
+# what `inversim run` writes: a sweep, sensitivity or flock must not mix its files with them
+_RUN_OUTPUTS = ("summary.json", "timeseries.parquet", "timeseries.csv", "events.txt")
 
 
 class CLIError(Exception):
@@ -289,19 +323,42 @@ def _progress(args: argparse.Namespace) -> bool | str:
     return {"auto": True, "always": "always", "never": False}[args.progress]
 
 
+def _option_message(command: str, message: str) -> str:
+    """``message`` with a leading library argument name (``rel must be ...``) replaced by
+    the command's option (``--range-rel must be ...``)."""
+    for arg, option in _OPTIONS.get(command, {}).items():
+        m = re.match(rf"{re.escape(arg)}(?![\w-])", message)
+        if m:
+            return option + message[m.end() :]
+    return message
+
+
 def _guard(func):
-    """Turn user errors into a message and exit status 2, Ctrl-C into status 130."""
+    """Turn user errors into a message and exit status 2, failed analyses into status 1,
+    Ctrl-C into status 130: no traceback reaches the user."""
 
     def wrapper(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         name = getattr(args, "command", None) or func.__name__.removeprefix("cmd_")
+
+        def show(message, category, *_args, **_kwargs) -> None:
+            print(f"inversim {name}: warning: {message}", file=sys.stderr)
+
         try:
-            return func(args, evaluator=evaluator)
+            with warnings.catch_warnings():
+                warnings.showwarning = show  # a line for the user, not a source location
+                return func(args, evaluator=evaluator)
         except CLIError as exc:
             print(f"inversim {name}: error: {exc}", file=sys.stderr)
             return 2
         except (ValueError, OSError) as exc:
-            print(f"inversim {name}: error: {exc}", file=sys.stderr)
+            print(f"inversim {name}: error: {_option_message(name, str(exc))}", file=sys.stderr)
             return 2
+        except RuntimeError as exc:  # the runs failed (e.g. the base run, every run)
+            print(f"inversim {name}: error: {exc}", file=sys.stderr)
+            return 1
+        except Exception as exc:  # a bug: still a message, not a traceback
+            print(f"inversim {name}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 1
         except KeyboardInterrupt:
             print(
                 f"\ninversim {name}: interrupted; finished runs are kept in {args.out} - run the "
@@ -324,9 +381,38 @@ def _setup(args: argparse.Namespace, evaluator: Any) -> tuple[Any, dict[str, flo
     for text in args.set:
         name, value = parse_set(text, ev)
         base[name] = value
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    return ev, base, out
+    return ev, base, Path(args.out)  # created by the runs, once every argument is checked
+
+
+def _check_out(out: Path, overwrite: bool) -> None:
+    """Refuse an ``--out`` that is a file or holds an ``inversim run``'s outputs."""
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out}: exists and is not a directory")
+    found = [f for f in _RUN_OUTPUTS if (out / f).is_file()]
+    if found and not overwrite:
+        raise CLIError(
+            f"--out {out} holds the outputs of an `inversim run` ({', '.join(found)}); use "
+            f"another directory, or --overwrite to write next to them"
+        )
+
+
+def _check_metric_option(args: argparse.Namespace, ev: Any, numeric: bool = True) -> None:
+    """``--metric`` names checked before any run, when the model declares its metrics."""
+    from inversim.analysis.evaluator import check_metrics
+
+    try:
+        check_metrics(ev, args.metric, numeric=numeric)
+    except ValueError as exc:
+        raise CLIError(f"--metric: {exc}") from None
+
+
+def _all_failed(name: str, n_runs: int, where: Path) -> int:
+    print(
+        f"inversim {name}: error: all {n_runs} runs failed (their errors are listed above and "
+        f"in {where})",
+        file=sys.stderr,
+    )
+    return 1
 
 
 def _slug(name: str) -> str:
@@ -347,7 +433,8 @@ def _metrics_for(args: argparse.Namespace, available: Sequence[str]) -> list[str
         unknown = [m for m in args.metric if m not in available]
         if unknown:
             raise CLIError(
-                f"unknown metric(s) {', '.join(unknown)}; numeric metrics: {', '.join(available)}"
+                f"--metric: unknown metric(s) {', '.join(unknown)}; numeric metrics: "
+                f"{', '.join(available)}"
             )
         return list(args.metric)
     return list(available)
@@ -378,7 +465,7 @@ def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 ok, 2 user error, 130 interrupted.
+        Exit status: 0 ok, 1 every run failed, 2 user error, 130 interrupted.
     """
     from inversim.analysis.sweep import parse_vary, run_sweep, spec_from_vary
 
@@ -389,6 +476,8 @@ def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     sample = args.sample or ("lhs" if args.n is not None else None)
     spec, constants = spec_from_vary(varies, sample, args.n, args.seed if sample else None)
     base.update(constants)
+    _check_metric_option(args, ev)
+    _check_out(out, args.overwrite)
     res = run_sweep(
         ev,
         spec,
@@ -400,6 +489,9 @@ def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         base=base,
         overwrite=args.overwrite,
     )
+    if res.n_failed == res.n_runs:
+        print(res.summary(metrics=args.metric))
+        return _all_failed("sweep", res.n_runs, out / "results.csv")
     metrics = _metrics_for(args, res.numeric_metrics())
     print(res.summary(metrics=args.metric))
     files: list[Path] = []
@@ -469,7 +561,8 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 ok, 2 user error, 130 interrupted.
+        Exit status: 0 ok, 1 the runs failed, 2 user error or no metric can be analysed,
+        130 interrupted.
     """
     import pandas as pd
 
@@ -481,6 +574,9 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         raise CLIError("give at least one --param NAME (or NAME=LO:HI for --morris/--sobol)")
     parsed = [parse_bounds(t, ev) for t in args.param]
     names = [n for n, _ in parsed]
+    local = not (args.morris or args.sobol)
+    _check_metric_option(args, ev, numeric=not local)  # local: categorical metrics too
+    _check_out(out, args.overwrite)
     runs_dir = out / "runs"
     files: list[Path] = []
 
@@ -488,7 +584,7 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         atomic_write(out / f"{stem}.csv", lambda p: df.to_csv(p, index=False))
         files.append(out / f"{stem}.csv")
 
-    if not (args.morris or args.sobol):
+    if local:
         ranged = [n for n, b in parsed if b is not None]
         if ranged:
             raise CLIError(
@@ -501,7 +597,7 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
             base=base,
             rel_step=args.rel_step,
             metrics=args.metric,
-            workers=args.workers or 1,
+            workers=args.workers if args.workers is not None else 1,
             scheduler=args.scheduler,
             out_dir=runs_dir,
             progress=_progress(args),
@@ -603,6 +699,8 @@ def _print_global(df, kind: str, bounds) -> None:
             g = g.sort_values("ST", ascending=False)
             parts = [f"{r.parameter} S1={r.S1:.2f} ST={r.ST:.2f}" for r in g.itertuples()]
         print(f"  {m}: " + "; ".join(parts))
+    for m, reason in (attrs.get("skipped") or {}).items():
+        print(f"  {m}: skipped - {reason}")
 
 
 @_guard
@@ -619,7 +717,7 @@ def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     Returns
     -------
     int
-        Exit status: 0 ok, 2 user error, 130 interrupted.
+        Exit status: 0 ok, 1 every run failed, 2 user error, 130 interrupted.
     """
     from inversim.analysis.evaluator import evaluator_units
     from inversim.analysis.population import Population, SexMixture, parse_threshold, run_flock
@@ -662,7 +760,14 @@ def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
             reference_weight=args.reference_weight,
         )
     units = evaluator_units(ev)
-    thresholds = dict(parse_threshold(t, units) for t in args.threshold)
+    thresholds = {}
+    for text in args.threshold:
+        metric, limit = parse_threshold(text, units)
+        if metric in thresholds:
+            raise CLIError(f"--threshold {metric}: given more than once")
+        thresholds[metric] = limit
+    _check_metric_option(args, ev)
+    _check_out(out, args.overwrite)
     res = run_flock(
         ev,
         pop,
@@ -676,12 +781,15 @@ def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         progress=_progress(args),
         overwrite=args.overwrite,
     )
+    if res.n_failed == res.n:
+        print(res.summary(metrics=args.metric))
+        return _all_failed("flock", res.n, out / "flock.csv")
+    metrics = _metrics_for(args, list(res.percentiles.index))[:9]
     print(res.summary(metrics=args.metric))
     files = [out / "flock.csv", out / "percentiles.csv", out / "exceedance.csv"]
     if not args.no_figures:
         from inversim.interfaces.plots import sensitivity as plots
 
-        metrics = _metrics_for(args, list(res.percentiles.index))[:9]
         if metrics:
             _figure(
                 out / "figures" / "flock-histograms.png",

@@ -58,6 +58,12 @@ __all__ = ["InverterParameters", "build_inverter", "run_inversion", "Inversion",
 
 JOINTS = ("toe", "ankle", "knee", "hip")
 LIMBS = ("foot", "shank", "thigh", "body")
+JOINT_ANGLES = ("toe_angle", "ankle_angle", "knee_angle", "hip_joint_angle")
+
+# A run holds ~3.4 kB per output point (the result's arrays and the series; measured with
+# 160 000 points): 1e6 points is ~3.4 GB.  Far larger grids died of ArrayMemoryError or the
+# OOM killer, with no message.
+MAX_OUTPUT_POINTS = 1_000_000
 
 
 class GeometryError(ParameterError):
@@ -125,13 +131,13 @@ def build_inverter(params: ParameterSet | dict | None = None) -> InverterModel:
             f"chain_start_x = {x0 * 1e3:.4g} mm puts the front roller at X = "
             f"{front[0] * 1e3:.4g} mm, past the start of the turn; the trolley must start on "
             "the straight top run (chain_start_x <= "
-            f"{(-(d2 + math.sqrt(d1 * d1 - dy * dy))) * 1e3:.4g} mm)")
+            f"{(-(d2 + math.sqrt(d1 * d1 - dy * dy))) * 1e3:.4g} mm)"
+            + p.bare_note("chain_start_x", "d1", "d2", "e_y", "r_g"))
     mid = a1 + 0.5 * (d3 - d2) * u_w  # roller midpoint: the pallet axis and the trolley centre
     v = (p["v_g"], 0.0)
-    weight = _bird_mass(p) + p["pallet_mass"]
     h0 = p["initial_pallet_stroke"]
     if math.isnan(h0):
-        h0 = -weight * 9.81 / p["k_p"]  # static sag of pallet + bird on the spring
+        h0 = _static_sag(p)
     pallet_origin = mid + (p["h_o"] + h0) * n_w
     j1 = pallet_origin - p["eps"] * u_w
 
@@ -238,6 +244,11 @@ def _bird_mass(p) -> float:
     return p["body_mass"] + p["foot_mass"] + p["shank_mass"] + p["thigh_mass"]
 
 
+def _static_sag(p) -> float:
+    """The pallet stroke under pallet and bird at rest on the spring (``h0 = 'static'``)."""
+    return -(_bird_mass(p) + p["pallet_mass"]) * 9.81 / p["k_p"]
+
+
 @functools.lru_cache(maxsize=64)
 def _track(ex: float, ey: float, run: float) -> CompositePath:
     """The track: straight top run, half ellipse, straight bottom run.  Cached: its arc-length
@@ -257,14 +268,20 @@ def _chain_path(rg: float, run: float) -> CompositePath:
 
 
 def _check_geometry(p) -> None:
-    """Designs that cannot be built, named by their parameters, before any run."""
+    """Designs that cannot be built, named by their parameters, before any run.
+
+    Each message ends with how the bare numbers among its parameters were read
+    (:meth:`ParameterSet.bare_note`): '111' meant in mm is 111 m, an impossible design.
+    """
+    _check_relations(p)
     ex, ey, rg, d1 = p["e_x"], p["e_y"], p["r_g"], p["d1"]
     d2, d3 = p["d2"], p["d3"]
     if abs(ey - rg) >= d1:
         raise GeometryError(
             f"link_length d1 = {d1 * 1e3:.4g} mm cannot reach from the chain (gear_radius r_g "
             f"= {rg * 1e3:.4g} mm) to the track (track_semi_axis_y e_y = {ey * 1e3:.4g} mm): "
-            f"it must exceed |e_y - r_g| = {abs(ey - rg) * 1e3:.4g} mm")
+            f"it must exceed |e_y - r_g| = {abs(ey - rg) * 1e3:.4g} mm"
+            + p.bare_note("d1", "r_g", "e_y"))
     if d2 + d3 <= 0.0:
         raise GeometryError("front_roller_offset d2 + back_roller_offset d3 must be > 0")
     # the rollers (a chord d2 + d3) must fit in the half ellipse at its tightest bend: the
@@ -273,7 +290,7 @@ def _check_geometry(p) -> None:
     if d2 + d3 >= 2 * ey:
         raise GeometryError(
             f"the trolley's roller span d2 + d3 = {(d2 + d3) * 1e3:.4g} mm does not fit the "
-            f"turn: it must be < 2 e_y = {2 * ey * 1e3:.4g} mm")
+            f"turn: it must be < 2 e_y = {2 * ey * 1e3:.4g} mm" + p.bare_note("d2", "d3", "e_y"))
     # distance between chain path and track along the turn must stay within the link length
     # (a point of the half ellipse lies within the gear half circle's angular range, so its
     # distance to it is ||p| - r_g|)
@@ -283,13 +300,102 @@ def _check_geometry(p) -> None:
         raise GeometryError(
             f"link_length d1 = {d1 * 1e3:.4g} mm cannot reach the chain in the turn: the track "
             f"(e_x = {ex * 1e3:.4g} mm, e_y = {ey * 1e3:.4g} mm) lies up to "
-            f"{gap.max() * 1e3:.4g} mm from the gear circle (r_g = {rg * 1e3:.4g} mm)")
+            f"{gap.max() * 1e3:.4g} mm from the gear circle (r_g = {rg * 1e3:.4g} mm)"
+            + p.bare_note("d1", "e_x", "e_y", "r_g"))
     reach = p["l1"] + p["l2"] + p["l3"] + p["l4"]
     if reach <= p["body_half_height"] + p["s_h"]:
         raise GeometryError(
             f"the bird does not fit on the pallet: its legs and hip (l1 + l2 + l3 + l4 = "
             f"{reach * 1e3:.4g} mm) cannot hold the body centre body_half_height eta + s_h = "
-            f"{(p['body_half_height'] + p['s_h']) * 1e3:.4g} mm above the pallet")
+            f"{(p['body_half_height'] + p['s_h']) * 1e3:.4g} mm above the pallet"
+            + p.bare_note("l1", "l2", "l3", "l4", "eta", "s_h"))
+
+
+def _check_relations(p) -> None:
+    """Parameters valid one by one but not together: joint limits and initial angles, the
+    pallet spring's initial length, the output grid."""
+    for name in JOINT_ANGLES:
+        spec = p.spec[name]
+        lo, hi, x = p[f"{name}_min"], p[f"{name}_max"], p[name]
+        limits = (f"{name}_min = {spec.show(lo)}", f"{name}_max = {spec.show(hi)}")
+        if lo >= hi:
+            raise GeometryError(f"{limits[0]} must be < {limits[1]} (the range of the joint "
+                                f"angle {spec.symbol})"
+                                + p.bare_note(f"{name}_min", f"{name}_max"))
+        if not lo <= x <= hi:
+            raise GeometryError(f"the initial {spec.label} = {spec.show(x)} is outside its "
+                                f"limits, {limits[0]} to {limits[1]}"
+                                + p.bare_note(name, f"{name}_min", f"{name}_max"))
+    # The spring's length h_o + h is the pallet surface's distance from the roller midpoint
+    # along the pallet axis: at 0 the pallet reaches the rollers.  No end stop of the stroke
+    # is modelled, so this is the only bound the model gives (none on h_o alone).
+    h0 = p["initial_pallet_stroke"]
+    static = math.isnan(h0)
+    if static:
+        h0 = _static_sag(p)
+    length = p["h_o"] + h0
+    if length <= 0.0:
+        sag = (f", the static sag of {_bird_mass(p) + p['pallet_mass']:.4g} kg on k_p = "
+               f"{p.spec['pallet_spring_stiffness'].show(p['k_p'])}") if static else ""
+        raise GeometryError(
+            f"the pallet spring would start at a length of {length * 1e3:.4g} mm "
+            f"(spring_nominal_length h_o = {p['h_o'] * 1e3:.4g} mm plus initial_pallet_stroke "
+            f"h0 = {h0 * 1e3:.4g} mm{sag}); it must be > 0 (at 0 the pallet surface reaches "
+            "the rollers' midpoint)"
+            + p.bare_note("h_o", "h0", "k_p"))
+    _output_count(p)
+
+
+def _output_count(p) -> int:
+    """Number of points of the output grid (:func:`_output_times`), checked before any
+    array is made."""
+    duration, dt = p["duration"], p["output_step"]
+    shown = (f"duration (t_end) = {p.spec['duration'].show(duration)}",
+             f"output_step (dt) = {p.spec['output_step'].show(dt)}")
+    if dt > duration:
+        raise ParameterError(f"{shown[1]} is longer than {shown[0]}; it must be <= duration"
+                             + p.bare_note("duration", "output_step"))
+    n = math.floor(duration / dt + 1e-9) + 1.0
+    if n > MAX_OUTPUT_POINTS:
+        raise ParameterError(
+            f"{shown[0]} with {shown[1]} gives {n:.3g} output points, more than "
+            f"{MAX_OUTPUT_POINTS:.0e} (about 3.4 kB of memory each): lengthen output_step or "
+            "shorten duration" + p.bare_note("duration", "output_step"))
+    return int(n)
+
+
+def _output_times(p) -> np.ndarray:
+    """The output grid: every output_step from 0, and t_end exactly as the last point
+    (appended when the duration is not a multiple of the step): the summary's "final"
+    values are those of the last point."""
+    duration, dt = p["duration"], p["output_step"]
+    t = np.arange(_output_count(p)) * dt
+    if duration - t[-1] > 1e-9 * dt:
+        return np.append(t, duration)
+    t[-1] = duration
+    return t
+
+
+def _checked_times(t_eval, duration: float) -> np.ndarray:
+    """``run_inversion``'s own ``t_eval``, as the engine needs it (messages in its terms)."""
+    try:
+        t = np.asarray(t_eval, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"t_eval = {t_eval!r}: give the output times in s, e.g. "
+                             "np.linspace(0, 1.6, 801)") from None
+    problem = None
+    if t.ndim != 1 or t.size == 0:
+        problem = "a 1-D sequence of at least one time is required"
+    elif t.size > MAX_OUTPUT_POINTS:
+        problem = f"at most {MAX_OUTPUT_POINTS:.0e} times (about 3.4 kB of memory each)"
+    elif not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
+        problem = "the times must be finite and strictly increasing"
+    elif t[0] < 0.0 or t[-1] > duration + 1e-12:
+        problem = f"the times must lie in [0, duration = {duration:.12g} s]"
+    if problem:
+        shown = np.array2string(t, threshold=6) if t.ndim else repr(t_eval)
+        raise ParameterError(f"t_eval = {shown}: {problem}")
+    return t
 
 
 def _leg_preload(model: InverterModel, compiled, q, qd) -> None:
@@ -391,10 +497,8 @@ def run_inversion(params=None, *, prepared=None, t_eval=None) -> Inversion:
 
     p = params if isinstance(params, ParameterSet) else InverterParameters(params)
     model, compiled, q, qd, report = prepared if prepared is not None else prepare(p)
-    duration, dt = p["duration"], p["output_step"]
-    if t_eval is None:
-        t_eval = np.arange(0.0, duration + 0.5 * dt, dt)
-        t_eval = t_eval[t_eval <= duration + 1e-12]
+    duration = p["duration"]
+    t_eval = _output_times(p) if t_eval is None else _checked_times(t_eval, duration)
     try:
         result = simulate(compiled, duration, t_eval=t_eval, method=p["integrator"],
                           rtol=p["rtol"], atol=p["atol"], q0=q, qd0=qd, assemble=False,

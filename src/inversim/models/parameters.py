@@ -19,13 +19,25 @@ Example
 from __future__ import annotations
 
 import math
+import numbers
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..units import UnitError, format_quantity, parse_quantity
+from ..names import suggest_names
+from ..units import UNITS, UnitError, format_quantity, parse_quantity, split_quantity
+
+# what each SI unit measures, for messages ("kg is a mass unit; give a length")
+_KINDS = {"m": "length", "rad": "angle", "s": "time", "kg": "mass", "m/s": "speed",
+          "rad/s": "angular speed", "m/s^2": "acceleration", "N": "force", "N/m": "stiffness",
+          "N*s/m": "damping", "N*m": "torque", "N*m/rad": "rotational stiffness",
+          "N*m*s/rad": "rotational damping", "kg*m^2": "moment of inertia", "W": "power",
+          "1": "pure number"}
+
+#: who set a value when nobody said (``ParameterSet(values)``, ``updated(values)``)
+CALLER = "the caller"
 
 
 class ParameterError(ValueError):
@@ -74,8 +86,18 @@ class Parameter:
     choices: tuple[str, ...] | None = None
     auto: str | None = None  # a word meaning "computed by the model" (stored as NaN)
 
-    def parse(self, value: Any) -> Any:
-        """Value in SI (or the choice), validated; raises :class:`ParameterError`."""
+    @property
+    def label(self) -> str:
+        """``'track_semi_axis_x (e_x)'``: how messages name it."""
+        return f"{self.name} ({self.symbol})" if self.symbol else self.name
+
+    def parse(self, value: Any, *, explain_bare: bool = True) -> Any:
+        """Value in SI (or the choice), validated; raises :class:`ParameterError`.
+
+        A bare number is SI.  An angle beyond 2 pi that way is refused (degrees were surely
+        meant); when a bare number fails the bounds, the message says how it was read
+        (``explain_bare``: callers passing SI numbers on purpose turn that off).
+        """
         if self.choices is not None:
             if value not in self.choices:
                 raise ParameterError(
@@ -84,25 +106,74 @@ class Parameter:
         if self.auto is not None and (value == self.auto or (isinstance(value, float)
                                                              and math.isnan(value))):
             return math.nan
-        try:
-            x = parse_quantity(value, self.unit, name=self.name)
-        except UnitError as exc:
-            raise ParameterError(str(exc)) from None
-        self.check(x)
+        x = self._quantity(value)
+        if _is_bare(value) and self.unit == "rad" and abs(x) > 2 * math.pi:
+            raise ParameterError(
+                f"{self.label} = {_plain(value)} has no unit and would be {_plain(value)} rad "
+                f"({math.degrees(x):.4g} deg); write '{_plain(value)} deg' or a value in rad")
+        self.check(x, given=value if explain_bare else None)
         return x
 
-    def check(self, x: float) -> None:
-        shown = self.show(x)
+    def _quantity(self, value: Any) -> float:
+        """``value`` in SI; the unit is checked here (not in :mod:`inversim.units`) to echo
+        the value and list only the units that fit this parameter."""
+        if isinstance(value, str):
+            parts = split_quantity(value)
+            if parts is None:
+                raise ParameterError(f"{self.label} = {value!r} is not a number with a unit; "
+                                     f"write {self._wanted()}")
+            unit = parts[1]
+            if unit and unit not in UNITS:
+                raise ParameterError(
+                    f"{self.label} = {value!r}: unknown unit {unit!r}; units of "
+                    f"{_kind(self.unit)}: {', '.join(self.units())}")
+            if unit and UNITS[unit][1] != self.unit:
+                kind = _kind(UNITS[unit][1])
+                raise ParameterError(f"{self.label} = {value!r}: {unit} is {_a(kind)} {kind} "
+                                     f"unit; give {self._wanted()}")
+        elif not isinstance(value, numbers.Real) or isinstance(value, bool):
+            raise ParameterError(f"{self.label} = {value!r} ({type(value).__name__}) is not a "
+                                 f"number or a quantity; write {self._wanted()}")
+        try:
+            return parse_quantity(value if isinstance(value, str) else float(value), self.unit,
+                                  name=self.label)
+        except UnitError as exc:  # what is left: not finite
+            raise ParameterError(str(exc)) from None
+
+    def units(self) -> list[str]:
+        """The units this parameter accepts (those of its dimension)."""
+        return [u for u, (_, dim) in UNITS.items() if dim == self.unit]
+
+    def _wanted(self) -> str:
+        kind = _kind(self.unit)
+        example = self.show(self.default) if isinstance(self.default, float) and \
+            math.isfinite(self.default) else f"1 {self.display_unit}"
+        return f"{_a(kind)} {kind}, e.g. '{example}'" + \
+            (f", or '{self.auto}'" if self.auto is not None else "")
+
+    def bare_reading(self, given: Any, x: float) -> str:
+        """How the bare number ``given`` was read (``''`` if it had a unit, or if no other
+        unit is usual for this parameter, or if it is 0 in any unit)."""
+        if not _is_bare(given) or self.display_unit == self.unit or x == 0.0:
+            return ""
+        g = _plain(given)
+        return (f"{self.symbol or self.name} = {g} has no unit and is read as {g} {self.unit} "
+                f"(a bare number is SI); write '{g} {self.display_unit}' if "
+                f"{self.display_unit} was meant")
+
+    def check(self, x: float, given: Any = None) -> None:
+        """Bounds; ``given`` is the value as it was given (a bare number is then explained)."""
+        problem = None
         if self.minimum is not None:
             if (x <= self.minimum) if self.exclusive_minimum else (x < self.minimum):
                 rel = ">" if self.exclusive_minimum else ">="
-                raise ParameterError(
-                    f"{self.name} ({self.symbol or 'no symbol'}) = {shown}; it must be {rel} "
-                    f"{self.show(self.minimum)} ({self.description})")
+                problem = f"it must be {rel} {self.show(self.minimum)}"
         if self.maximum is not None and x > self.maximum:
-            raise ParameterError(
-                f"{self.name} ({self.symbol or 'no symbol'}) = {shown}; it must be <= "
-                f"{self.show(self.maximum)} ({self.description})")
+            problem = f"it must be <= {self.show(self.maximum)}"
+        if problem:
+            note = self.bare_reading(given, x)
+            raise ParameterError(f"{self.label} = {self.show(x)}; {problem} ({self.description})"
+                                 + (f"; {note}" if note else ""))
 
     def show(self, x: Any) -> str:
         """Text in the display unit, e.g. ``'111 mm'``."""
@@ -119,37 +190,95 @@ class ParameterSet(Mapping):
     """Values of a list of parameters: defaults plus overrides, all in SI.
 
     Accepts names and the paper's symbols as keys; ``updated`` returns a new set.
+    ``origin`` says who gave the values (``"--set"``, a design file): ``inversim params``
+    and the written TOML show it beside every value that differs from its default.
     """
 
-    def __init__(self, spec: Iterable[Parameter], values: Mapping[str, Any] | None = None):
+    def __init__(self, spec: Iterable[Parameter], values: Mapping[str, Any] | None = None,
+                 *, origin: str = CALLER):
         self.spec = {p.name: p for p in spec}
         self.aliases = {p.symbol: p.name for p in self.spec.values() if p.symbol}
         self._values = {n: p.default for n, p in self.spec.items()}
-        if values:
-            self._values.update(self._resolve(values))
+        # name -> (value as given, origin): to show who set it and how a bare number was read
+        self.given: dict[str, tuple[Any, str]] = {}
+        if values is not None:
+            self._apply(values, origin)
 
     def resolve_name(self, key: str) -> str:
+        if not isinstance(key, str):
+            raise TypeError(f"parameter names are strings, not {key!r}")
         if key in self.spec:
             return key
         if key in self.aliases:
             return self.aliases[key]
-        close = [n for n in self.spec if key.lower() in n.lower()][:5]
-        hint = f"; did you mean {', '.join(close)}?" if close else \
-            "; `inversim params` lists them all"
+        close = self.suggest(key)
+        hint = f"; did you mean {', '.join(self.spec[n].label for n in close)}?" if close \
+            else "; `inversim params` lists them all"
         raise ParameterError(f"unknown parameter {key!r}{hint}")
 
-    def _resolve(self, values: Mapping[str, Any]) -> dict[str, Any]:
-        out = {}
-        for k, v in values.items():
-            name = self.resolve_name(k)
-            out[name] = self.spec[name].parse(v)
-        return out
+    def suggest(self, key: str, n: int = 3) -> list[str]:
+        """Names of up to ``n`` parameters whose name or symbol looks like ``key``."""
+        names: list[str] = []
+        for hit in suggest_names(key, [*self.spec, *self.aliases], n=2 * n):
+            name = self.aliases.get(hit, hit) if hit not in self.spec else hit
+            if name not in names:
+                names.append(name)
+        return names[:n]
 
-    def updated(self, values: Mapping[str, Any]) -> ParameterSet:
+    def _apply(self, values: Mapping[str, Any], origin: str) -> None:
+        if not isinstance(values, Mapping):
+            raise TypeError(
+                "parameter values must be a mapping of names (or the paper's symbols) to "
+                f"values, e.g. {{'e_x': '111 mm'}}, or a ParameterSet; not a "
+                f"{type(values).__name__}")
+        self._apply_items(values.items(), origin)
+
+    def _apply_items(self, items: Iterable[tuple[str, Any]], origin: str) -> None:
+        """Parse all, then apply all.  A parameter given twice in one go (by name and by
+        symbol, or in two sections) is refused: which one was meant is a guess."""
+        out: dict[str, Any] = {}
+        keys: dict[str, tuple[str, Any]] = {}
+        for k, v in items:
+            name = self.resolve_name(k)
+            if name in keys:
+                k0, v0 = keys[name]
+                raise ParameterError(f"{self.spec[name].label} is given twice, as {k0} = "
+                                     f"{v0!r} and as {k} = {v!r}; give it once")
+            keys[name] = (k, v)
+            out[name] = self.spec[name].parse(v, explain_bare=_typed(v, origin))
+        self._values.update(out)
+        self.given.update({n: (v, origin) for n, (_, v) in keys.items()})
+
+    def updated(self, values: Mapping[str, Any], *, origin: str = CALLER) -> ParameterSet:
         new = ParameterSet(self.spec.values())
         new._values = dict(self._values)
-        new._values.update(self._resolve(values))
+        new.given = dict(self.given)
+        new._apply(values, origin)
         return new
+
+    def bare_note(self, *keys: str) -> str:
+        """``'; e_x = 111 has no unit and is read as 111 m ...'`` for the parameters among
+        ``keys`` given as typed bare numbers (``''`` if none): for checks of several
+        parameters, where '111' meant in mm shows up as an impossible design."""
+        notes = []
+        for key in keys:
+            name = self.resolve_name(key)
+            if name in self.given and _typed(*self.given[name]):
+                note = self.spec[name].bare_reading(self.given[name][0], self._values[name])
+                if note:
+                    notes.append(note)
+        return "".join(f"; {n}" for n in notes)
+
+    def set_by(self, name: str) -> str | None:
+        """Who set ``name`` (``'--set'``, a design file...) if it differs from its default."""
+        name = self.resolve_name(name)
+        if name not in self.given or _same(self._values[name], self.spec[name].default):
+            return None
+        return self.given[name][1]
+
+    def _source(self, p: Parameter) -> str:
+        by = self.set_by(p.name)
+        return p.source if by is None else f"set by {by}"
 
     def __getitem__(self, key: str) -> Any:
         return self._values[self.resolve_name(key)]
@@ -175,7 +304,10 @@ class ParameterSet(Mapping):
             for p in params:
                 v = self._values[p.name]
                 sym = f" ({p.symbol})" if p.symbol else ""
-                lines.append(f"# {p.description}{sym}; {p.source}")
+                by = self.set_by(p.name)
+                source = p.source if by is None else \
+                    f"set by {by} (default {p.show(p.default)})"
+                lines.append(f"# {p.description}{sym}; {source}")
                 if isinstance(v, str) or (p.auto is not None and math.isnan(v)):
                     lines.append(f'{p.name} = "{p.show(v)}"')
                 elif p.unit == "1":
@@ -186,30 +318,98 @@ class ParameterSet(Mapping):
 
     @classmethod
     def from_toml(cls, spec: Iterable[Parameter], path: str | Path) -> ParameterSet:
-        """Read a design file: tables are groups (optional), keys are names or symbols."""
+        """Read a design file: keys are names or symbols, at the top or in the sections
+        :meth:`to_toml` writes (the groups: ``[design]``, ``[bird]``...; any of them holds
+        any parameter).  Another section is refused: its keys would apply unnoticed."""
+        new = cls(spec)
         path = Path(path)
+        where = f"design file {str(path)!r}"
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
-            raise ParameterError(f"design file {str(path)!r} does not exist") from None
+            raise ParameterError(f"{where} does not exist") from None
+        except IsADirectoryError:
+            raise ParameterError(f"{where} is a folder; give a TOML file (e.g. the "
+                                 "parameters.toml of a run)") from None
+        except UnicodeDecodeError:
+            raise ParameterError(f"{where} is not a text file (not UTF-8); give a TOML file "
+                                 "(e.g. the parameters.toml of a run)") from None
+        except OSError as exc:
+            raise ParameterError(f"{where} cannot be read: {exc.strerror}") from None
         except tomllib.TOMLDecodeError as exc:
-            raise ParameterError(f"design file {str(path)!r} is not valid TOML: {exc}") from None
-        flat: dict[str, Any] = {}
+            raise ParameterError(f"{where} is not valid TOML: {exc}") from None
+        groups = list(dict.fromkeys(p.group for p in new.spec.values()))
+        items: list[tuple[str, Any]] = []
+        unknown = []
         for k, v in data.items():
-            if isinstance(v, dict):
-                flat.update(v)
+            if not isinstance(v, dict):
+                items.append((k, v))
+            elif k in new.spec or k in new.aliases:
+                raise ParameterError(f"{path}: {k} is a table; give it a value, e.g. "
+                                     f"{k} = \"{new.spec[new.resolve_name(k)]._wanted()}\"")
+            elif k not in groups:
+                unknown.append(k)
             else:
-                flat[k] = v
+                for kk, vv in v.items():
+                    if isinstance(vv, dict):
+                        raise ParameterError(f"{path}: [{k}.{kk}]: sections do not nest; put "
+                                             f"the parameters in [{k}]")
+                    items.append((kk, vv))
+        if unknown:
+            close = [g for s in unknown for g in suggest_names(s, groups, n=1)]
+            hint = f" (did you mean {', '.join(f'[{g}]' for g in close)}?)" if close else ""
+            raise ParameterError(
+                f"{path}: unknown section{'s' if len(unknown) > 1 else ''} "
+                f"{', '.join(f'[{s}]' for s in unknown)}{hint}; valid sections: "
+                f"{', '.join(f'[{g}]' for g in groups)}, or none (keys at the top)")
         try:
-            return cls(spec, flat)
+            new._apply_items(items, str(path))
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
+        return new
 
     def table(self) -> list[dict[str, str]]:
-        """Rows for ``inversim params``: name, symbol, value, unit, source, meaning."""
+        """Rows for ``inversim params``: name, symbol, value, unit, source, meaning.
+
+        ``source`` is the default's (``paper``, ``chosen``), or who set the value
+        (``set by --set``, ``set by design.toml``) where it differs from the default.
+        """
         return [{"name": p.name, "symbol": p.symbol, "value": p.show(self._values[p.name]),
                  "default": p.show(p.default), "unit": p.display_unit, "group": p.group,
-                 "source": p.source, "meaning": p.description} for p in self.spec.values()]
+                 "source": self._source(p), "meaning": p.description}
+                for p in self.spec.values()]
+
+
+def _kind(unit: str) -> str:
+    return _KINDS.get(unit, f"quantity in {unit}")
+
+
+def _a(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
+
+
+def _is_bare(value: Any) -> bool:
+    """A number, or a text without a unit: read in SI."""
+    if isinstance(value, str):
+        parts = split_quantity(value)
+        return parts is not None and not parts[1]
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _typed(value: Any, origin: str) -> bool:
+    """Typed by a person (text, a file, the command line), not an SI number passed by code
+    (a sweep's values): only then is a bare number worth explaining."""
+    return isinstance(value, str) or origin != CALLER
+
+
+def _plain(value: Any) -> str:
+    return value.strip() if isinstance(value, str) else f"{float(value):.12g}"
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
 
 
 def _num(v: float) -> str:
