@@ -65,10 +65,7 @@ def test_compliant_end_stops_engage_and_keep_the_energy_balance():
     assert not any(e.kind == "closed" and "_limit." in e.element for e in run.result.events)
     assert run.summary["limit_events"]
     # the stops are force elements: their work is in the balance (potential and dissipation)
-    eb = run.result.energy_balance()
-    scale = np.abs(eb["work_drive"]).max() + np.abs(eb["potential_gravity"] -
-                                                     eb["potential_gravity"].iloc[0]).max()
-    assert np.abs(run.series["energy_error"]).max() <= 1e-6 * scale
+    assert energy_error_relative(run) <= 1e-6
     # the hip torque on the body is its spring-damper and, beyond the limit, the stop's
     # one-sided spring-damper (pushing back, never pulling), written here in the paper's
     # hip angle phi4 (theta_body - theta_thigh = phi4 + const)
@@ -244,12 +241,17 @@ def test_joint_loads_balance_each_segment(default_run):
                 (seg, c)
 
 
-def test_energy_balance_closes(default_run):
-    s = default_run.series
-    eb = default_run.result.energy_balance()
+def energy_error_relative(run) -> float:
+    """The series' largest energy-balance error over the run's energy scale (the drive's
+    work and the swing of the gravity potential)."""
+    eb = run.result.energy_balance()
     scale = np.abs(eb["work_drive"]).max() + np.abs(eb["potential_gravity"] -
                                                      eb["potential_gravity"].iloc[0]).max()
-    assert np.abs(s["energy_error"]).max() <= 1e-6 * scale
+    return float(np.abs(run.series["energy_error"]).max() / scale)
+
+
+def test_energy_balance_closes(default_run):
+    assert energy_error_relative(default_run) <= 1e-6
 
 
 def test_paper_qualitative_results(default_run):

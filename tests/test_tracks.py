@@ -431,11 +431,10 @@ def test_gaps_and_outliers_found_exactly():
 
 
 def test_no_false_alarms_on_clean_tracks():
-    tr, _, _, _ = planted_tracks()
     clean, _ = pixel_tracks(noise_px=0.3, n=4000)
     rep = assess(clean)
+    assert clean.n_frames == 4000
     assert rep.outliers == [] and rep.gaps == [] and rep.time_gaps == []
-    assert tr.n_frames == 4000
 
 
 def test_position_hampel_on_fixed_marker():
