@@ -51,15 +51,8 @@ def crash(x):
     return {"x2": 2 * x, "status": "ok"}
 
 
-class Tracking:
-    """Evaluator reporting which process and which unpickled instance ran each run."""
-
-    def __init__(self):
-        self.serial = 0
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        self.serial = id(self)
+class OneParameter:
+    """The evaluator protocol for one parameter ``x`` (default 0, SI as given)."""
 
     def parameter_names(self):
         return ["x"]
@@ -69,6 +62,17 @@ class Tracking:
 
     def to_si(self, name, value):
         return float(value)
+
+
+class Tracking(OneParameter):
+    """Evaluator reporting which process and which unpickled instance ran each run."""
+
+    def __init__(self):
+        self.serial = 0
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.serial = id(self)
 
     def __call__(self, overrides):
         return {
@@ -229,7 +233,7 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     assert "30/30" in err and "run/s" in err
 
 
-class Counting:
+class Counting(OneParameter):
     """Evaluator counting its calls and the processes they ran in; it refuses to be pickled,
     so any hand-over to a pool or a Dask cluster fails."""
 
@@ -239,15 +243,6 @@ class Counting:
 
     def __reduce_ex__(self, protocol):
         raise AssertionError("the in-process sweep pickled the evaluator")
-
-    def parameter_names(self):
-        return ["x"]
-
-    def default(self, name):
-        return 0.0
-
-    def to_si(self, name, value):
-        return float(value)
 
     def __call__(self, overrides):
         self.calls += 1
