@@ -423,6 +423,45 @@ def test_sweep_figures(tmp_path):
     assert fig.axes[0].get_title() == "peak over v_g and e_x"
 
 
+def test_figures_show_the_tables_values_in_their_display_units():
+    # a length stored in m is drawn in mm (x 1000); an angle metric stored in degrees
+    # (final_body_angle_deg) stays in degrees -- it was drawn 57.3 times too large
+    from inversim.interfaces.plots.sensitivity import plot_metric_panels, plot_metric_vs_parameter
+
+    table = pd.DataFrame({"e_x": [0.10, 0.12, 0.11], "angle_deg": [-101.0, -32.0, -80.0],
+                          "ok": [True, True, True]})
+    units = {"e_x": "m", "angle_deg": "deg"}
+    ax = plot_metric_vs_parameter(table, "e_x", "angle_deg", units=units).axes[0]
+    (line,) = ax.get_lines()
+    assert ax.get_ylabel() == "angle_deg [deg]" and ax.get_xlabel() == "e_x [mm]"
+    assert np.allclose(line.get_xdata(), [100.0, 110.0, 120.0])
+    assert np.allclose(line.get_ydata(), [-101.0, -80.0, -32.0])
+    assert line.get_linestyle() == "-"  # along a grid axis: a line
+    # a sample's inputs: points only (joined, they would draw a zig-zag that is no trend)
+    (line,) = plot_metric_panels(table, ["e_x"], "angle_deg", units=units).axes[0].get_lines()
+    assert line.get_linestyle() == "None" and np.allclose(line.get_xdata(), [100.0, 110.0, 120.0])
+
+
+def test_figures_go_to_the_key_metrics_first_and_skip_empty_ones(capsys):
+    # 20 metrics, room for 12 figures: the evaluator's key metrics (the inverter's joint
+    # loads) first, a flock's threshold metric before them, none for a metric that has no
+    # value in any run (an event that never happened); what is left out is said
+    from inversim.interfaces.cli_sweep import _MAX_FIGURES, _figure_metrics
+
+    class Ev:
+        key_metrics = ("m19", "m18")
+
+    available = [f"m{i}" for i in range(20)]
+    chosen = _figure_metrics(Ev(), None, available, lambda m: m != "m0", first=["m5"])
+    assert chosen[:3] == ["m5", "m19", "m18"] and len(chosen) == _MAX_FIGURES
+    assert "m0" not in chosen
+    out = capsys.readouterr().out
+    assert "no figure for m0: no value in any run" in out
+    assert f"figures for {_MAX_FIGURES} of 19 metrics; --metric NAME draws others" in out
+    # asked for by name: every one, empty or not
+    assert _figure_metrics(Ev(), ["m0", "m1"], available, lambda m: False) == ["m0", "m1"]
+
+
 def test_cli_sweep_grid_and_sample(tmp_path, capsys):
     from inversim.interfaces.cli_sweep import main
 

@@ -17,14 +17,16 @@ An evaluator
 
 Optional extras that the analysis layer uses when present (``getattr``): ``units`` (mapping
 parameter name -> SI unit, used for axis labels and to read the spread of a distribution),
-``metric_units`` (mapping metric name -> SI unit), ``fingerprint()`` (a JSON-serialisable
+``metric_units`` (mapping metric name -> its unit: SI, or e.g. ``deg`` for a metric whose
+name says so), ``fingerprint()`` (a JSON-serialisable
 identity of the model, recorded in a sweep's manifest so that a resumed sweep cannot silently
 mix two models), ``aliases`` (mapping alias -> parameter name, for suggestions),
 ``metric_kinds`` (mapping metric name -> ``"float"``, ``"int"``, ``"bool"`` or ``"str"``:
 requested metrics are checked before any run), ``metric_undefined`` (mapping metric name ->
 when it is NaN, e.g. ``"the bird never comes back onto the pallet"``) and
 ``check(overrides)`` (a quick test of a design that raises :class:`ValueError` if it cannot
-be run; a sweep none of whose designs passes it stops before running anything).
+be run; a sweep none of whose designs passes it stops before running anything) and
+``key_metrics`` (the metrics the commands draw first when they cannot draw all).
 
 Examples
 --------

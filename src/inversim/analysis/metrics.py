@@ -125,6 +125,13 @@ class InversionEvaluator:
     metric_units = METRIC_UNITS
     metric_kinds = METRIC_KINDS
     metric_undefined = METRIC_UNDEFINED
+    # what an engineer looks at first (the commands draw these before the rest): the joint
+    # loads, the drive, when the bird lifts off and stretches, how it ends up
+    key_metrics = (
+        *(f"{j}_{k}_peak" for k in ("force", "torque") for j in JOINTS),
+        "peak_chain_force", "lift_off_time", "legs_stretched_time", "final_body_angle_deg",
+        *(f"{j}_tension_peak" for j in JOINTS), "peak_drive_power",
+    )
 
     def __init__(self, base: Mapping[str, Any] | None = None, design_file: str | Path | None = None,
                  clean_tolerance_deg: float = 30.0):

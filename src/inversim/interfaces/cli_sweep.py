@@ -34,7 +34,7 @@ import functools
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -440,6 +440,29 @@ def _metrics_for(args: argparse.Namespace, available: Sequence[str]) -> list[str
     return list(available)
 
 
+def _figure_metrics(
+    ev: Any, requested: Sequence[str] | None, available: Sequence[str],
+    has_values: Callable[[str], bool], first: Sequence[str] = (), limit: int = 0,
+) -> list[str]:
+    """The metrics that get a figure: every one asked for with --metric; otherwise at most
+    ``limit`` (default ``_MAX_FIGURES``), ``first`` (e.g. a flock's thresholds) and the evaluator's
+    ``key_metrics`` (the inverter's joint loads) before the rest, leaving out those with
+    no value in any run (an event that never happened); says what was left out."""
+    if requested:
+        return list(requested)
+    order = [*first, *getattr(ev, "key_metrics", ()), *available]
+    candidates = [m for m in dict.fromkeys(order) if m in available]
+    empty = [m for m in candidates if not has_values(m)]
+    chosen = [m for m in candidates if m not in empty][:limit or _MAX_FIGURES]
+    left = [m for m in candidates if m not in chosen and m not in empty]
+    if empty:
+        print(f"  no figure for {', '.join(empty)}: no value in any run")
+    if left:
+        print(f"  figures for {len(chosen)} of {len(chosen) + len(left)} metrics; "
+              f"--metric NAME draws others ({', '.join(left[:4])}{', ...' if len(left) > 4 else ''})")
+    return chosen
+
+
 def _print_files(out: Path, files: Sequence[Path]) -> None:
     if files:
         shown = ", ".join(str(f.relative_to(out)) for f in files[:8])
@@ -496,7 +519,16 @@ def cmd_sweep(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     print(res.summary(metrics=args.metric))
     files: list[Path] = []
     if not args.no_figures and metrics:
-        _sweep_figures(res, metrics[:_MAX_FIGURES], out / "figures", files)
+        import numpy as np
+        import pandas as pd
+
+        ok = res.table["ok"].to_numpy(dtype=bool)
+
+        def has_values(m):
+            return bool(np.isfinite(pd.to_numeric(res.table[m], errors="coerce")[ok]).any())
+
+        shown = _figure_metrics(ev, args.metric, metrics, has_values)
+        _sweep_figures(res, shown, out / "figures", files)
     _print_files(out, [out / "results.parquet", out / "results.csv", *files])
     return 0
 
@@ -605,10 +637,17 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         write_table(df, "local_sensitivity")
         _print_local(df)
         if not args.no_figures:
+            import numpy as np
+
             from inversim.interfaces.plots import sensitivity as plots
 
-            numeric = df[df["kind"] != "categorical"]["metric"].unique()
-            for m in list(numeric)[:_MAX_FIGURES]:
+            numeric = list(df[df["kind"] != "categorical"]["metric"].unique())
+
+            def has_values(m):
+                return bool(np.isfinite(df.loc[df["metric"] == m, "sensitivity"]
+                                        .to_numpy(dtype=float)).any())
+
+            for m in _figure_metrics(ev, args.metric, numeric, has_values):
                 _figure(
                     out / "figures" / f"tornado-{_slug(m)}.png",
                     lambda path, m=m: plots.plot_tornado(df, m, path=path),
@@ -652,7 +691,14 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         from inversim.interfaces.plots import sensitivity as plots
 
         units = evaluator_units(ev)
-        for m in list(df["metric"].unique())[:_MAX_FIGURES]:
+        import numpy as np
+
+        column = "mu_star" if kind == "morris" else "ST"
+
+        def has_values(m):
+            return bool(np.isfinite(df.loc[df["metric"] == m, column].to_numpy(dtype=float)).any())
+
+        for m in _figure_metrics(ev, args.metric, list(df["metric"].unique()), has_values):
             if kind == "morris":
                 make = functools.partial(plots.plot_morris, df, m, units=units)
             else:
@@ -688,6 +734,7 @@ def _print_global(df, kind: str, bounds) -> None:
     print(
         f"{kind}: {attrs.get('n_runs')} runs over {', '.join(bounds)}; "
         f"{attrs.get('n_failed', 0)} failed"
+        + ("" if kind == "morris" else "; S1, ST ± the half-width of their 95 % interval")
     )
     for m, g in df.groupby("metric", sort=False):
         if kind == "morris":
@@ -697,7 +744,8 @@ def _print_global(df, kind: str, bounds) -> None:
             ]
         else:
             g = g.sort_values("ST", ascending=False)
-            parts = [f"{r.parameter} S1={r.S1:.2f} ST={r.ST:.2f}" for r in g.itertuples()]
+            parts = [f"{r.parameter} S1={r.S1:.2f}±{r.S1_conf:.2f} ST={r.ST:.2f}±{r.ST_conf:.2f}"
+                     for r in g.itertuples()]
         print(f"  {m}: " + "; ".join(parts))
     for m, reason in (attrs.get("skipped") or {}).items():
         print(f"  {m}: skipped - {reason}")
@@ -784,8 +832,18 @@ def cmd_flock(args: argparse.Namespace, *, evaluator: Any = None) -> int:
     if res.n_failed == res.n:
         print(res.summary(metrics=args.metric))
         return _all_failed("flock", res.n, out / "flock.csv")
-    metrics = _metrics_for(args, list(res.percentiles.index))[:9]
+    metrics = _metrics_for(args, list(res.percentiles.index))
     print(res.summary(metrics=args.metric))
+    if not args.no_figures:
+        import numpy as np
+
+        def has_values(m):
+            return bool(np.isfinite(res.percentiles.loc[m, ["mean", "p50"]]
+                                    .to_numpy(dtype=float)).any())
+
+        # a 3 x 3 grid of histograms, the thresholds' metrics first (their limit is drawn)
+        metrics = _figure_metrics(ev, args.metric, metrics, has_values, first=list(thresholds),
+                                  limit=9)
     files = [out / "flock.csv", out / "percentiles.csv", out / "exceedance.csv"]
     if not args.no_figures:
         from inversim.interfaces.plots import sensitivity as plots

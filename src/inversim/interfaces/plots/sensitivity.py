@@ -5,9 +5,10 @@ works headless and in worker threads; PNG output uses the Agg renderer), returns
 saves it atomically when ``path`` is given (``.png``, ``.svg`` or ``.pdf``; see
 :func:`save_figure`).
 
-Units: values are SI.  Pass ``units`` (``{name: SI unit}``, e.g. from the evaluator's
-``units``/``metric_units``) to label axes; lengths are then shown in mm and angles in
-degrees (override with ``display_units={name: unit}``).
+Units: pass ``units`` (``{name: unit the values are in}``, e.g. from the evaluator's
+``units``/``metric_units``: SI, except metrics such as ``final_body_angle_deg`` that are
+stored in degrees) to label axes; lengths are then shown in mm and angles in degrees
+(override with ``display_units={name: unit}``).
 """
 
 from __future__ import annotations
@@ -51,18 +52,22 @@ def _finish(fig: Figure, path: str | os.PathLike | None) -> Figure:
 def _display(
     name: str, units: Mapping[str, str] | None, display_units: Mapping[str, str] | None
 ) -> tuple[float, str]:
-    """(factor SI -> display, display unit) for ``name``."""
-    si = (units or {}).get(name)
+    """(factor stored -> display, display unit) for ``name``, whose values are in
+    ``units[name]`` (SI, or e.g. ``deg`` for a metric stored in degrees)."""
+    stored = (units or {}).get(name)
     disp = (display_units or {}).get(name)
     if disp is None:
-        if si is None:
+        if stored is None:
             return 1.0, ""
-        disp = _PREFERRED.get(si, si)
+        disp = _PREFERRED.get(stored, stored)
     if disp not in UNITS:
         return 1.0, disp
-    factor = 1.0 / UNITS[disp][0]
-    if si is not None and si in UNITS and UNITS[si][1] != UNITS[disp][1]:
-        return 1.0, si  # mismatched request: keep SI rather than mislabel
+    if stored is not None and stored in UNITS:
+        if UNITS[stored][1] != UNITS[disp][1]:
+            return 1.0, stored  # mismatched request: keep the stored unit rather than mislabel
+        factor = UNITS[stored][0] / UNITS[disp][0]  # (a metric in deg stays in deg)
+    else:
+        factor = 1.0 / UNITS[disp][0]  # no stored unit known: SI
     return factor, ("" if disp == "1" else disp)
 
 
@@ -108,6 +113,7 @@ def plot_metric_vs_parameter(
     ax=None,
     title: str | None = None,
     path: str | os.PathLike | None = None,
+    scatter: bool = False,
 ) -> Figure:
     """A metric against one parameter of a sweep, failed runs marked ✕ on the x axis.
 
@@ -125,6 +131,9 @@ def plot_metric_vs_parameter(
         Draw into this axes instead of a new figure.
     title, path
         Title; file to save to.
+    scatter
+        Points only (a sample's inputs, see :func:`plot_metric_panels`); without it, points
+        of distinct x along one line (a grid axis).
     """
     for c in (parameter, metric):
         if c not in table.columns:
@@ -152,8 +161,9 @@ def plot_metric_vs_parameter(
         color = _BLUE
         if group_by is not None:
             color = matplotlib.colormaps["viridis"](i / max(1, len(groups) - 1) * 0.9)
-        repeated = np.unique(xs).size < xs.size
-        if repeated:
+        # a line only along a grid axis: a random or LHS sample's points (unique x, the
+        # other inputs varying too) joined by a line would draw a zig-zag that is no trend
+        if scatter or np.unique(xs).size < xs.size:
             ax.plot(xs, ys, "o", ms=3.5, alpha=0.6, color=color, label=label)
         else:
             ax.plot(xs, ys, "-o", ms=3.5, lw=1.5, color=color, label=label)
@@ -201,7 +211,8 @@ def plot_metric_panels(
     axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
     for ax, p in zip(axes, parameters, strict=False):
         plot_metric_vs_parameter(
-            table, p, metric, units=units, display_units=display_units, ax=ax, title=p
+            table, p, metric, units=units, display_units=display_units, ax=ax, title=p,
+            scatter=True,
         )
     for ax in axes[len(parameters) :]:
         ax.set_visible(False)
@@ -272,10 +283,13 @@ def plot_heatmap(
         ax.plot(xx[bad], yy[bad], "x", color=_RED, ms=6, mew=1.4, linestyle="none")
         handles = [
             Patch(
-                facecolor="#d9d9d9", edgecolor=_RED, label=f"failed / no value ({int(bad.sum())})"
+                facecolor="#d9d9d9", edgecolor=_RED,
+                label=f"no value ({int(bad.sum())}): the run failed, or the event never happened",
             )
         ]
-        ax.legend(handles=handles, loc="upper right", fontsize="small", framealpha=0.9)
+        # below the map, not on it: a legend inside would hide cells
+        ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.14),
+                  fontsize="small", frameon=False)
     if xs.size <= 12:
         ax.set_xticks(xs, [f"{v:.4g}" for v in xs])
     if ys.size <= 12:
@@ -361,7 +375,7 @@ def plot_tornado(
                 label="flagged: discontinuous (secant slope)",
             )
         )
-    ax.legend(handles=handles, loc="lower right", fontsize="small", frameon=False)
+    ax.legend(handles=handles, loc="best", fontsize="small", frameon=False)  # off the bars
     ax.grid(True, axis="x", alpha=0.3)
     ax.spines["top"].set_visible(False)
     ax.spines["right"].set_visible(False)
@@ -417,7 +431,9 @@ def plot_morris(
         label="parameters (μ* ± CI)",
     )
     for m_, s_, p in zip(mu, sd, df["parameter"], strict=True):
-        ax.annotate(p, (m_, s_), textcoords="offset points", xytext=(5, 4), fontsize="small")
+        right = m_ > 0.7 * top  # a name near the right edge goes to the point's left, unclipped
+        ax.annotate(p, (m_, s_), textcoords="offset points", xytext=(-5 if right else 5, 4),
+                    ha="right" if right else "left", fontsize="small")
     ax.set_xlim(0, top)
     ax.set_ylim(0, 1.1 * max(np.nanmax(sd), 1e-12) if np.nanmax(sd) > 0 else top)
     suffix = f" [{unit}]" if unit else ""
@@ -477,8 +493,12 @@ def plot_sobol(
         label="total ST",
     )
     ax.set_xticks(pos, df["parameter"], rotation=30 if k > 6 else 0)
-    lo = min(0.0, float(np.nanmin(df[["S1", "ST"]].to_numpy(dtype=float) - 0.05)))
-    hi = max(1.0, float(np.nanmax(df[["S1", "ST"]].to_numpy(dtype=float) + 0.05)))
+    # the limits hold the confidence intervals too: whether they reach 0 (a parameter that
+    # may not matter) or past 1 (too small a sample) is what a reader needs to see
+    values = df[["S1", "ST"]].to_numpy(dtype=float)
+    conf = np.nan_to_num(df[["S1_conf", "ST_conf"]].to_numpy(dtype=float))
+    lo = min(0.0, float(np.nanmin(values - conf)) - 0.05)
+    hi = max(1.0, float(np.nanmax(values + conf)) + 0.05)
     ax.set_ylim(lo, hi)
     ax.axhline(0, color="black", lw=0.8)
     ax.set_ylabel("Sobol index")
