@@ -668,11 +668,15 @@ def plot_flock_percentiles(
             pv = np.percentile(v, qs)
             ax.plot(qs, pv, "o", color=_BLUE, ms=5)
             for q, val in zip(qs, pv, strict=True):
+                # above the point up to the median, below it at p75 (the curve rises, so
+                # they stay clear of it); p95 above and to its left, inside the axes and
+                # apart from p75's
                 ax.annotate(
-                    f"p{q}: {val:.3g}",
+                    f"p{q}: {val:.4g}",
                     (q, val),
                     textcoords="offset points",
-                    xytext=(4, -10 if q > 50 else 6),
+                    xytext=(-4 if q == 95 else 4, -11 if q == 75 else 6),
+                    ha="right" if q == 95 else "left",
                     fontsize="x-small",
                 )
             ax.plot([100], [v[-1]], "^", color=_ORANGE, ms=6, label=f"max {v[-1]:.4g}")
