@@ -130,6 +130,17 @@ def test_zero_base_value_reports_absolute_derivative():
     assert "base value of q is 0" in df["note"] and "absolute derivative" in df["note"]
 
 
+def test_a_large_elasticity_of_a_metric_near_zero_gets_a_note():
+    # y = p - 0.98 near p = 1: dy/dp = 1, y0 = 0.02, so S = p/y0 = 50 -- large because y0 is
+    # near 0 (a deviation from a target), not because y is sensitive; said in the note
+    ev = FunctionEvaluator(lambda p: {"y": p - 0.98, "w": 3.0 * p}, {"p": 1.0})
+    df = local_sensitivity(ev, ["p"]).set_index("metric")
+    assert df.loc["y", "S"] == pytest.approx(50.0, rel=1e-9)
+    assert "|S| = 50 > 10 because y is near 0 at the base (0.02)" in df.loc["y", "note"]
+    assert "dy/dp = 1" in df.loc["y", "note"]
+    assert df.loc["w", "S"] == pytest.approx(1.0, rel=1e-9) and df.loc["w", "note"] == ""
+
+
 def test_local_bad_input():
     ev = ev_power(2.0)
     with pytest.raises(ValueError, match="unknown parameter 'r'"):
