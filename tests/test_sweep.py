@@ -108,6 +108,7 @@ def test_failed_run_recorded_and_others_complete():
     t = res.table
     assert list(t["ok"]) == [True, False, True]
     assert t.loc[1, "error"].startswith("ValueError: impossible geometry")
+    assert list(t["status"]) == ["ok", "failed", "ok"]  # counting by status sees it
     assert res.n_failed == 1 and list(res.failed["run_id"]) == [1]
     assert t.loc[0, "peak"] == pytest.approx(0.11 * 0.457**2 * 4680.0)
     assert t.loc[2, "peak"] == pytest.approx(0.12 * 0.457**2 * 4680.0)

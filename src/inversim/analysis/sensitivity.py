@@ -674,7 +674,8 @@ def morris(
         if n_used < trajectories:
             warnings.warn(
                 f"morris: {trajectories - n_used} of {trajectories} trajectories excluded for "
-                f"metric {m!r}: {_why_excluded(res, m, y, evaluator)}",
+                f"metric {m!r}: {_why_excluded(res, m, y, evaluator)}; the indices describe "
+                f"the region where the metric is defined, not the whole box",
                 stacklevel=2,
             )
         rows_keep = np.repeat(keep, k + 1)
@@ -843,7 +844,8 @@ def sobol(
         if n_used < n:
             warnings.warn(
                 f"sobol: {n - n_used} of {n} base samples excluded for metric {m!r}: "
-                f"{_why_excluded(res, m, y, evaluator)}",
+                f"{_why_excluded(res, m, y, evaluator)}; the indices describe the region "
+                f"where the metric is defined, not the whole box (they may be biased)",
                 stacklevel=2,
             )
         yk = y[np.repeat(keep, step)]

@@ -897,6 +897,14 @@ def _metric_names(raw: Sequence[Mapping[str, Any]], param_names: Sequence[str]) 
     return list(names)
 
 
+def _metric_or_status(row: Mapping[str, Any], m: str) -> Any:
+    """Metric ``m`` of a raw run row; a failed run (no metrics) has ``status`` "failed", so
+    that counting or filtering by status sees it (its ``error`` says why)."""
+    if row["error"] is not None and m == "status":
+        return "failed"
+    return (row["metrics"] or {}).get(m)
+
+
 def _build_table(
     raw: Sequence[Mapping[str, Any]],
     param_rows: Sequence[Mapping[str, float]],
@@ -909,7 +917,7 @@ def _build_table(
     for p in param_names:
         cols[p] = pd.Series([float(pr[p]) for pr in param_rows], dtype="float64")
     for m in _metric_names(raw, param_names):
-        cols[m] = _column([(r["metrics"] or {}).get(m) for r in raw])
+        cols[m] = _column([_metric_or_status(r, m) for r in raw])
     cols["error"] = pd.Series([r["error"] for r in raw], dtype=object)
     cols["ok"] = pd.Series([r["error"] is None for r in raw], dtype=bool)
     return pd.DataFrame(cols)
@@ -927,7 +935,7 @@ def _build_arrow(
     for p in param_names:
         cols[p] = pa.array([float(pr[p]) for pr in param_rows], type=pa.float64())
     for m in _metric_names(raw, param_names):
-        cols[m] = _arrow_column([(r["metrics"] or {}).get(m) for r in raw])
+        cols[m] = _arrow_column([_metric_or_status(r, m) for r in raw])
     cols["error"] = pa.array([r["error"] for r in raw], type=pa.string())
     cols["ok"] = pa.array([r["error"] is None for r in raw], type=pa.bool_())
     return pa.table(cols)
