@@ -146,13 +146,9 @@ def _unknown_parameter(evaluator: Any, name: str, names: list[str], model_error:
     aliases = getattr(evaluator, "aliases", None)
     aliases = dict(aliases) if isinstance(aliases, Mapping) else {}
     symbol = {canonical: alias for alias, canonical in aliases.items()}
-    close = []
-    for hit in suggest_names(str(name), [*names, *aliases], n=5):
-        full = aliases.get(hit, hit)  # a symbol suggests its parameter
-        if full not in close:
-            close.append(full)
+    close = suggest_names(str(name), names, aliases=aliases)  # a symbol suggests its name
     if close:
-        shown = [f"{c} ({symbol[c]})" if c in symbol else c for c in close[:3]]
+        shown = [f"{c} ({symbol[c]})" if c in symbol else c for c in close]
         return f"unknown parameter {name!r}; did you mean {', '.join(shown)}?"
     if model_error:
         return model_error

@@ -22,9 +22,9 @@ differentiated, when
 For flagged rows the reported value is the secant slope over ``[p-h, p+h]``, which describes
 the change over the step but is not a derivative.  A normalised sensitivity above
 ``LARGE_ELASTICITY`` (10) in magnitude gets a note: most often the metric is near 0 at the
-base (a deviation from a target), and its absolute derivative (``dydp``) reads better.  When ``p = 0`` (or ``y = 0``) a normalised
-sensitivity does not exist: the absolute derivative ``∂y/∂p`` (SI) is reported instead
-(``kind="absolute"``, with a note).
+base (a deviation from a target), and its absolute derivative (``dydp``) reads better.  When
+``p = 0`` (or ``y = 0``) a normalised sensitivity does not exist: the absolute derivative
+``∂y/∂p`` (SI) is reported instead (``kind="absolute"``, with a note).
 
 Global sensitivity
 ------------------
@@ -428,6 +428,12 @@ def _numeric_row(
         notes.append(f"{m} is 0 at the base: absolute derivative dy/dp reported")
     if flagged:
         notes.append("flagged: the value is the secant slope over [p-h, p+h], not a derivative")
+    if normalized and abs(value * p0 / y0) > LARGE_ELASTICITY:
+        # e.g. a deviation from a target (final_orientation_error_deg at -1.9 deg): the
+        # elasticity is large because y0 is small, not because the metric is sensitive
+        notes.append(
+            f"|S| = {abs(value * p0 / y0):.3g} > {LARGE_ELASTICITY:g} because {m} is near 0 at "
+            f"the base ({y0:.4g}): its absolute derivative dy/dp = {value:.4g} may read better")
     row.update(
         dydp=dext,
         dydp_h=d1,
@@ -439,13 +445,6 @@ def _numeric_row(
         reason="; ".join(reasons),
         note="; ".join(notes),
     )
-    if normalized and abs(value * p0 / y0) > LARGE_ELASTICITY:
-        # e.g. a deviation from a target (final_orientation_error_deg at -1.9 deg): the
-        # elasticity is large because y0 is small, not because the metric is sensitive
-        notes.append(
-            f"|S| = {abs(value * p0 / y0):.3g} > {LARGE_ELASTICITY:g} because {m} is near 0 at "
-            f"the base ({y0:.4g}): its absolute derivative dy/dp = {value:.4g} may read better")
-        row.update(note="; ".join(notes))
     if normalized:
         factor = p0 / y0
         row.update(

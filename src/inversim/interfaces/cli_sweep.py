@@ -463,6 +463,17 @@ def _figure_metrics(
     return chosen
 
 
+def _metric_rows_have_values(df: Any, column: str) -> Callable[[str], bool]:
+    """For :func:`_figure_metrics`: whether an analysis table (a row per metric and
+    parameter) holds a finite ``column`` for a metric."""
+    import numpy as np
+
+    def has_values(m: str) -> bool:
+        return bool(np.isfinite(df.loc[df["metric"] == m, column].to_numpy(dtype=float)).any())
+
+    return has_values
+
+
 def _print_files(out: Path, files: Sequence[Path]) -> None:
     if files:
         shown = ", ".join(str(f.relative_to(out)) for f in files[:8])
@@ -637,16 +648,10 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         write_table(df, "local_sensitivity")
         _print_local(df)
         if not args.no_figures:
-            import numpy as np
-
             from inversim.interfaces.plots import sensitivity as plots
 
             numeric = list(df[df["kind"] != "categorical"]["metric"].unique())
-
-            def has_values(m):
-                return bool(np.isfinite(df.loc[df["metric"] == m, "sensitivity"]
-                                        .to_numpy(dtype=float)).any())
-
+            has_values = _metric_rows_have_values(df, "sensitivity")
             for m in _figure_metrics(ev, args.metric, numeric, has_values):
                 _figure(
                     out / "figures" / f"tornado-{_slug(m)}.png",
@@ -691,13 +696,7 @@ def cmd_sensitivity(args: argparse.Namespace, *, evaluator: Any = None) -> int:
         from inversim.interfaces.plots import sensitivity as plots
 
         units = evaluator_units(ev)
-        import numpy as np
-
-        column = "mu_star" if kind == "morris" else "ST"
-
-        def has_values(m):
-            return bool(np.isfinite(df.loc[df["metric"] == m, column].to_numpy(dtype=float)).any())
-
+        has_values = _metric_rows_have_values(df, "mu_star" if kind == "morris" else "ST")
         for m in _figure_metrics(ev, args.metric, list(df["metric"].unique()), has_values):
             if kind == "morris":
                 make = functools.partial(plots.plot_morris, df, m, units=units)

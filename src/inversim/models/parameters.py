@@ -218,12 +218,7 @@ class ParameterSet(Mapping):
 
     def suggest(self, key: str, n: int = 3) -> list[str]:
         """Names of up to ``n`` parameters whose name or symbol looks like ``key``."""
-        names: list[str] = []
-        for hit in suggest_names(key, [*self.spec, *self.aliases], n=2 * n):
-            name = self.aliases.get(hit, hit) if hit not in self.spec else hit
-            if name not in names:
-                names.append(name)
-        return names[:n]
+        return suggest_names(key, self.spec, n, aliases=self.aliases)
 
     def _apply(self, values: Mapping[str, Any], origin: str) -> None:
         if not isinstance(values, Mapping):
@@ -304,9 +299,9 @@ class ParameterSet(Mapping):
             for p in params:
                 v = self._values[p.name]
                 sym = f" ({p.symbol})" if p.symbol else ""
-                by = self.set_by(p.name)
-                source = p.source if by is None else \
-                    f"set by {by} (default {p.show(p.default)})"
+                source = self._source(p)
+                if self.set_by(p.name) is not None:
+                    source += f" (default {p.show(p.default)})"
                 lines.append(f"# {p.description}{sym}; {source}")
                 if isinstance(v, str) or (p.auto is not None and math.isnan(v)):
                     lines.append(f'{p.name} = "{p.show(v)}"')
